@@ -1,0 +1,295 @@
+//! The run configuration: typed sections read from TOML, every value with a
+//! documented default (`rodflow config` prints them all), validated before
+//! anything runs. Units: mean diameter `d`, grain density `rho` and contact
+//! stiffness `k` (all 1 by default) set length, mass and time.
+
+pub mod overrides;
+pub mod template;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+use crate::particles::shape::Spherocylinder;
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub particles: ParticlesConfig,
+    pub contact: ContactConfig,
+    pub shear: ShearConfig,
+    #[serde(rename = "box")]
+    pub box_shape: BoxConfig,
+    pub neighbour: NeighbourConfig,
+    pub preparation: PreparationConfig,
+    pub run: RunConfig,
+    pub output: OutputConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ParticlesConfig {
+    pub count: usize,
+    pub aspect_ratio: f64,
+    pub polydispersity: f64,
+    pub diameter: f64,
+    pub density: f64,
+}
+
+impl Default for ParticlesConfig {
+    fn default() -> Self {
+        Self { count: 1000, aspect_ratio: 2.0, polydispersity: 0.1, diameter: 1.0, density: 1.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactConfig {
+    pub stiffness: f64,
+    pub restitution: f64,
+    pub friction: f64,
+    pub clip_tensile: bool,
+}
+
+impl Default for ContactConfig {
+    fn default() -> Self {
+        Self { stiffness: 1.0, restitution: 0.5, friction: 0.4, clip_tensile: false }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ShearConfig {
+    pub inertial_number: f64,
+    pub pressure: f64,
+    pub barostat_gain: f64,
+}
+
+impl Default for ShearConfig {
+    fn default() -> Self {
+        Self { inertial_number: 0.1, pressure: 1e-3, barostat_gain: 0.1 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BoxConfig {
+    pub lx_over_ly: f64,
+    pub lz_over_ly: f64,
+}
+
+impl Default for BoxConfig {
+    fn default() -> Self {
+        Self { lx_over_ly: 1.0, lz_over_ly: 1.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NeighbourConfig {
+    pub skin: f64,
+}
+
+impl Default for NeighbourConfig {
+    fn default() -> Self {
+        Self { skin: 0.2 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PreparationConfig {
+    pub initial_volume_fraction: f64,
+    pub compression_rate: f64,
+    pub pressure_tolerance: f64,
+    pub kinetic_tolerance: f64,
+    pub max_time: f64,
+}
+
+impl Default for PreparationConfig {
+    fn default() -> Self {
+        Self {
+            initial_volume_fraction: 0.1,
+            compression_rate: 0.05,
+            pressure_tolerance: 0.02,
+            kinetic_tolerance: 1e-4,
+            max_time: 300.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    pub strain: f64,
+    pub seed: u64,
+    pub threads: usize,
+    /// Time step; 0 means `t_c / steps_per_collision`.
+    pub dt: f64,
+    pub steps_per_collision: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self { strain: 20.0, seed: 1, threads: 0, dt: 0.0, steps_per_collision: 50.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputConfig {
+    pub sample_strain: f64,
+    pub average_from: f64,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self { sample_strain: 0.01, average_from: 0.5 }
+    }
+}
+
+/// Quantities derived from the configuration.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Derived {
+    /// `gamma_dot = I sqrt(p/rho) / d`.
+    pub shear_rate: f64,
+    /// Inertial time `d sqrt(rho / p)`.
+    pub inertial_time: f64,
+    /// Binary collision time of the lightest possible pair.
+    pub collision_time: f64,
+    pub dt: f64,
+    /// Steps between time-series rows.
+    pub sample_steps: u64,
+    /// Total shear steps.
+    pub shear_steps: u64,
+}
+
+impl Config {
+    /// Parse TOML text (no overrides) and validate.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        overrides::resolve(text, &[])
+    }
+
+    /// Scale-factor range of the size distribution: uniform with mean 1 and
+    /// standard deviation `polydispersity`.
+    pub fn scale_range(&self) -> (f64, f64) {
+        let w = self.particles.polydispersity * 3f64.sqrt();
+        (1.0 - w, 1.0 + w)
+    }
+
+    /// The smallest particle of the distribution.
+    pub fn lightest(&self) -> Spherocylinder {
+        let p = &self.particles;
+        Spherocylinder::new(p.diameter * self.scale_range().0, p.aspect_ratio, p.density)
+    }
+
+    pub fn derived(&self) -> Derived {
+        let p = &self.particles;
+        let law = crate::contact::LinearSpringDashpot::new(
+            self.contact.stiffness,
+            self.contact.restitution,
+            self.contact.friction,
+            self.contact.clip_tensile,
+        );
+        let m = self.lightest().mass;
+        let collision_time = law.collision_time(0.5 * m);
+        let dt =
+            if self.run.dt > 0.0 { self.run.dt } else { collision_time / self.run.steps_per_collision };
+        let inertial_time = p.diameter * (p.density / self.shear.pressure).sqrt();
+        let shear_rate = self.shear.inertial_number / inertial_time;
+        let steps_per_strain = 1.0 / (shear_rate * dt);
+        Derived {
+            shear_rate,
+            inertial_time,
+            collision_time,
+            dt,
+            sample_steps: ((self.output.sample_strain * steps_per_strain).round() as u64).max(1),
+            shear_steps: (self.run.strain * steps_per_strain).ceil() as u64,
+        }
+    }
+
+    /// Check every value against its allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(ok: bool, key: &str, value: impl ToString, allowed: &str) -> Result<(), ConfigError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(ConfigError::OutOfRange {
+                    key: key.to_string(),
+                    value: value.to_string(),
+                    allowed: allowed.to_string(),
+                })
+            }
+        }
+        let p = &self.particles;
+        check(p.count >= 2, "particles.count", p.count, "an integer >= 2")?;
+        check(p.aspect_ratio >= 1.0 && p.aspect_ratio <= 50.0, "particles.aspect_ratio", p.aspect_ratio, "1 <= alpha <= 50 (1 is a sphere)")?;
+        check(
+            p.polydispersity >= 0.0 && p.polydispersity * 3f64.sqrt() < 0.95,
+            "particles.polydispersity",
+            p.polydispersity,
+            "0 <= sigma < 0.548 (the uniform size distribution on [1 - sqrt(3) sigma, 1 + sqrt(3) sigma] must stay positive)",
+        )?;
+        check(p.diameter > 0.0 && p.diameter.is_finite(), "particles.diameter", p.diameter, "a positive number")?;
+        check(p.density > 0.0 && p.density.is_finite(), "particles.density", p.density, "a positive number")?;
+        let c = &self.contact;
+        check(c.stiffness > 0.0 && c.stiffness.is_finite(), "contact.stiffness", c.stiffness, "a positive number")?;
+        check(c.restitution > 0.0 && c.restitution <= 1.0, "contact.restitution", c.restitution, "0 < e <= 1")?;
+        check(c.friction >= 0.0 && c.friction.is_finite(), "contact.friction", c.friction, "mu_p >= 0")?;
+        let s = &self.shear;
+        check(s.inertial_number >= 0.0 && s.inertial_number <= 10.0, "shear.inertial_number", s.inertial_number, "0 <= I <= 10")?;
+        check(s.pressure > 0.0 && s.pressure.is_finite(), "shear.pressure", s.pressure, "a positive number (in units of k/d)")?;
+        check(s.barostat_gain > 0.0 && s.barostat_gain <= 10.0, "shear.barostat_gain", s.barostat_gain, "0 < g <= 10")?;
+        let b = &self.box_shape;
+        check(b.lx_over_ly > 0.1 && b.lx_over_ly < 10.0, "box.lx_over_ly", b.lx_over_ly, "0.1 < Lx/Ly < 10")?;
+        check(b.lz_over_ly > 0.1 && b.lz_over_ly < 10.0, "box.lz_over_ly", b.lz_over_ly, "0.1 < Lz/Ly < 10")?;
+        let n = &self.neighbour;
+        check(n.skin > 0.0 && n.skin <= 5.0, "neighbour.skin", n.skin, "0 < skin <= 5 (in units of d)")?;
+        let q = &self.preparation;
+        check(q.initial_volume_fraction > 0.0 && q.initial_volume_fraction <= 0.3, "preparation.initial_volume_fraction", q.initial_volume_fraction, "0 < phi_0 <= 0.3")?;
+        check(q.compression_rate > 0.0 && q.compression_rate <= 1.0, "preparation.compression_rate", q.compression_rate, "0 < rate <= 1 (in units of sqrt(p/rho)/d)")?;
+        check(q.pressure_tolerance > 0.0 && q.pressure_tolerance < 1.0, "preparation.pressure_tolerance", q.pressure_tolerance, "0 < tolerance < 1")?;
+        check(q.kinetic_tolerance > 0.0, "preparation.kinetic_tolerance", q.kinetic_tolerance, "a positive number")?;
+        check(q.max_time > 0.0, "preparation.max_time", q.max_time, "a positive number (in inertial times)")?;
+        let r = &self.run;
+        check(r.strain > 0.0 && r.strain.is_finite(), "run.strain", r.strain, "a positive number")?;
+        check(r.threads <= 4096, "run.threads", r.threads, "0 (all cores) or a thread count")?;
+        check(r.dt >= 0.0 && r.dt.is_finite(), "run.dt", r.dt, "0 (automatic: t_c / steps_per_collision) or a positive time step")?;
+        check(r.steps_per_collision >= 5.0, "run.steps_per_collision", r.steps_per_collision, ">= 5")?;
+        let d = self.derived();
+        if r.dt > 0.0 {
+            check(r.dt <= d.collision_time / 5.0, "run.dt", r.dt, &format!("<= t_c / 5 = {:.4} (t_c = {:.4} is the collision time of the lightest pair)", d.collision_time / 5.0, d.collision_time))?;
+        }
+        let o = &self.output;
+        check(o.sample_strain > 0.0, "output.sample_strain", o.sample_strain, "a positive strain interval")?;
+        check(o.average_from >= 0.0 && o.average_from < 1.0, "output.average_from", o.average_from, "0 <= fraction < 1 of the run")?;
+        if s.inertial_number == 0.0 {
+            return Err(ConfigError::OutOfRange {
+                key: "shear.inertial_number".into(),
+                value: "0".into(),
+                allowed: "I > 0 for a shear run".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_valid_and_round_trips() {
+        let c = Config::default();
+        c.validate().unwrap();
+        let text = toml::to_string(&c).unwrap();
+        assert_eq!(Config::from_toml(&text).unwrap(), c);
+    }
+
+    #[test]
+    fn derived_time_scales() {
+        let d = Config::default().derived();
+        assert!((d.inertial_time - 1000f64.sqrt()).abs() < 1e-12);
+        assert!((d.shear_rate - 0.1 / 1000f64.sqrt()).abs() < 1e-15);
+        assert!((d.dt - d.collision_time / 50.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,166 @@
+//! The force kernel: every listed pair is evaluated once (in parallel over
+//! fixed chunks of the pair list), then every particle gathers its pairs in
+//! a fixed order. No atomics and no thread-dependent summation order, so
+//! results are bit-identical for any number of threads.
+
+use super::law::{ContactInput, ContactLaw};
+use super::pair::{Pair, SLIDING, TOUCHING};
+use crate::domain::LeesEdwardsBox;
+use crate::geometry::closest_points;
+use crate::neighbour::NeighbourList;
+use crate::particles::Particles;
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Pairs per parallel work item; also the unit of the deterministic reduction.
+pub const PAIR_CHUNK: usize = 512;
+
+/// Sums over the contacts of one force evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactSums {
+    /// `sum l_a F_b` over contacts, `l = x_i - x_j` (minimum image), `F` on `i`.
+    pub virial: [[f64; 3]; 3],
+    /// `sum (k delta - F_n) v_n`: power of the normal damping.
+    pub collisional_power: f64,
+    /// Power removed by the Coulomb truncation.
+    pub sliding_power: f64,
+    pub elastic_energy: f64,
+    pub contacts: u64,
+    pub sliding: u64,
+    /// Largest overlap relative to the smaller diameter of the pair.
+    pub max_overlap: f64,
+}
+
+impl ContactSums {
+    fn add(&mut self, o: &ContactSums) {
+        for a in 0..3 {
+            for b in 0..3 {
+                self.virial[a][b] += o.virial[a][b];
+            }
+        }
+        self.collisional_power += o.collisional_power;
+        self.sliding_power += o.sliding_power;
+        self.elastic_energy += o.elastic_energy;
+        self.contacts += o.contacts;
+        self.sliding += o.sliding;
+        self.max_overlap = self.max_overlap.max(o.max_overlap);
+    }
+}
+
+/// Evaluate all pairs, write `force`/`torque` of every particle and return
+/// the contact sums. `partial` is a reusable buffer.
+pub fn compute_forces<L: ContactLaw>(
+    law: &L,
+    particles: &mut Particles,
+    list: &mut NeighbourList,
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    partial: &mut Vec<ContactSums>,
+) -> ContactSums {
+    let nchunks = list.pairs.len().div_ceil(PAIR_CHUNK);
+    partial.clear();
+    partial.resize(nchunks, ContactSums::default());
+    {
+        let p = &*particles;
+        list.pairs.par_chunks_mut(PAIR_CHUNK).zip(partial.par_iter_mut()).for_each(
+            |(pairs, sums)| {
+                for pair in pairs {
+                    evaluate_pair(law, p, domain, dt, pair, sums);
+                }
+            },
+        );
+    }
+    let mut total = ContactSums::default();
+    for s in partial.iter() {
+        total.add(s);
+    }
+
+    let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
+    (particles.force.par_iter_mut(), particles.torque.par_iter_mut())
+        .into_par_iter()
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(k, (f, t))| {
+            let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
+            for &e in &adj[start[k] as usize..start[k + 1] as usize] {
+                let pair = &pairs[(e >> 1) as usize];
+                if !pair.touching() {
+                    continue;
+                }
+                if e & 1 == 0 {
+                    fs += pair.force;
+                    ts += pair.arm_i.cross(pair.force);
+                } else {
+                    fs -= pair.force;
+                    ts -= pair.arm_j.cross(pair.force);
+                }
+            }
+            *f = fs;
+            *t = ts;
+        });
+    total
+}
+
+#[inline]
+fn evaluate_pair<L: ContactLaw>(
+    law: &L,
+    p: &Particles,
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    pair: &mut Pair,
+    sums: &mut ContactSums,
+) {
+    let (i, j) = (pair.i as usize, pair.j as usize);
+    let (dr, ny) = domain.minimum_image(p.pos[i] - p.pos[j]);
+    let (ei, ej) = (p.axis[i], p.axis[j]);
+    let (ri, rj) = (p.radius[i], p.radius[j]);
+    let cp = closest_points(dr, ei, p.half_length[i], ej, p.half_length[j]);
+    let sep = cp.separation(dr, ei, ej);
+    let d2 = sep.length_squared();
+    let reach = ri + rj;
+    if d2 >= reach * reach {
+        pair.flags = 0;
+        pair.spring = DVec3::ZERO;
+        pair.force = DVec3::ZERO;
+        return;
+    }
+    let dist = d2.sqrt();
+    let normal = if dist > 1e-12 * reach {
+        sep / dist
+    } else {
+        // Axes intersect: any direction normal to both is a valid normal.
+        let c = ei.cross(ej);
+        if c.length_squared() > 1e-24 {
+            c.normalize()
+        } else {
+            ei.any_orthonormal_vector()
+        }
+    };
+    let overlap = reach - dist;
+    // Contact point, relative to the centre of i: p_j + (R_j - delta/2) n.
+    let arm_i = -dr + cp.t * ej + (rj - 0.5 * overlap) * normal;
+    let arm_j = arm_i + dr;
+    let vi = p.vel[i] + p.omega[i].cross(arm_i);
+    let vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
+    let (mi, mj) = (p.mass[i], p.mass[j]);
+    let input =
+        ContactInput { overlap, normal, velocity: vi - vj, reduced_mass: mi * mj / (mi + mj) };
+    let out = law.evaluate(&input, &mut pair.spring, dt);
+    pair.force = out.force;
+    pair.arm_i = arm_i;
+    pair.arm_j = arm_j;
+    pair.flags = TOUCHING | if out.sliding { SLIDING } else { 0 };
+    let (l, f) = (dr.to_array(), out.force.to_array());
+    for a in 0..3 {
+        for b in 0..3 {
+            sums.virial[a][b] += l[a] * f[b];
+        }
+    }
+    sums.collisional_power += out.collisional_power;
+    sums.sliding_power += out.sliding_power;
+    sums.elastic_energy += out.elastic_energy;
+    sums.contacts += 1;
+    sums.sliding += out.sliding as u64;
+    sums.max_overlap = sums.max_overlap.max(overlap / (2.0 * ri.min(rj)));
+}

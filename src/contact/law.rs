@@ -1,0 +1,204 @@
+//! The contact law: linear spring-dashpot normal force and an incremental
+//! (Cundall-Strack / Mindlin) tangential spring with a Coulomb cap.
+//!
+//! For overlap `delta > 0`, unit normal `n` (from `j` to `i`) and relative
+//! velocity `v_c` of `i` with respect to `j` at the contact point:
+//! - normal: `F_n = (k delta - b v_n) n`, `v_n = v_c.n`, with
+//!   `b = 2 sqrt(m_eff k) (-ln e) / sqrt(pi^2 + ln^2 e)` from the restitution `e`
+//!   (optionally clipped to `F_n >= 0`);
+//! - tangential: the stored spring `xi` is rotated into the current tangent
+//!   plane (normal part removed, magnitude kept), incremented by
+//!   `-k_t v_t dt`, and scaled back to `mu_p |F_n|` if longer (sliding).
+//!
+//! Dissipation is bookkept exactly for the discrete scheme:
+//! `P_coll = (k delta - F_n) v_n` (`= b v_n^2` when not clipped) and
+//! `P_slide = (|xi_trial|^2 - |xi|^2) / (2 k_t dt)`, the elastic energy the
+//! Coulomb truncation removes from the spring, per unit time.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// What a contact law needs to know about one touching pair.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactInput {
+    /// Overlap `delta = R_i + R_j - r > 0`.
+    pub overlap: f64,
+    /// Unit normal pointing from `j` to `i`.
+    pub normal: DVec3,
+    /// Velocity of `i` relative to `j` at the contact point.
+    pub velocity: DVec3,
+    /// Translational reduced mass `m_i m_j / (m_i + m_j)`.
+    pub reduced_mass: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactOutput {
+    /// Total force on `i` (normal + tangential).
+    pub force: DVec3,
+    /// Signed magnitude of the normal force (positive = repulsive).
+    pub normal_force: f64,
+    /// Power dissipated by the normal damping.
+    pub collisional_power: f64,
+    /// Power dissipated by the Coulomb truncation.
+    pub sliding_power: f64,
+    /// Elastic energy stored in the normal and tangential springs.
+    pub elastic_energy: f64,
+    pub sliding: bool,
+}
+
+/// A pairwise contact force law, monomorphised into the force kernel.
+pub trait ContactLaw: Sync + Send {
+    /// Force on `i` for a touching pair; `spring` is the pair's tangential
+    /// history, updated in place.
+    fn evaluate(&self, c: &ContactInput, spring: &mut DVec3, dt: f64) -> ContactOutput;
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearSpringDashpot {
+    pub normal_stiffness: f64,
+    pub tangential_stiffness: f64,
+    /// `b / sqrt(m_eff) = 2 sqrt(k) (-ln e) / sqrt(pi^2 + ln^2 e)`.
+    pub damping_per_sqrt_mass: f64,
+    pub friction: f64,
+    /// Clip a tensile normal force to zero.
+    pub clip_tensile: bool,
+}
+
+impl LinearSpringDashpot {
+    pub fn new(stiffness: f64, restitution: f64, friction: f64, clip_tensile: bool) -> Self {
+        Self {
+            normal_stiffness: stiffness,
+            tangential_stiffness: stiffness,
+            damping_per_sqrt_mass: damping_per_sqrt_mass(stiffness, restitution),
+            friction,
+            clip_tensile,
+        }
+    }
+
+    /// Damping coefficient `b` for reduced mass `m_eff`.
+    pub fn damping(&self, reduced_mass: f64) -> f64 {
+        self.damping_per_sqrt_mass * reduced_mass.sqrt()
+    }
+
+    /// Binary collision time `t_c = pi / sqrt(k/m_eff - (b/2m_eff)^2)`.
+    pub fn collision_time(&self, reduced_mass: f64) -> f64 {
+        let b = self.damping(reduced_mass);
+        let w2 = self.normal_stiffness / reduced_mass - (b / (2.0 * reduced_mass)).powi(2);
+        PI / w2.sqrt()
+    }
+}
+
+/// `2 sqrt(k) (-ln e) / sqrt(pi^2 + ln^2 e)`.
+pub fn damping_per_sqrt_mass(stiffness: f64, restitution: f64) -> f64 {
+    let ln_e = restitution.ln();
+    2.0 * stiffness.sqrt() * (-ln_e) / (PI * PI + ln_e * ln_e).sqrt()
+}
+
+impl ContactLaw for LinearSpringDashpot {
+    #[inline]
+    fn evaluate(&self, c: &ContactInput, spring: &mut DVec3, dt: f64) -> ContactOutput {
+        let n = c.normal;
+        let vn = c.velocity.dot(n);
+        let b = self.damping(c.reduced_mass);
+        let elastic = self.normal_stiffness * c.overlap;
+        let mut fn_mag = elastic - b * vn;
+        if self.clip_tensile && fn_mag < 0.0 {
+            fn_mag = 0.0;
+        }
+        let collisional_power = (elastic - fn_mag) * vn;
+
+        // Rotate the spring into the current tangent plane, keeping its length.
+        let old_len2 = spring.length_squared();
+        let mut xi = *spring - spring.dot(n) * n;
+        let proj_len2 = xi.length_squared();
+        if proj_len2 > 0.0 {
+            xi *= (old_len2 / proj_len2).sqrt();
+        }
+        let vt = c.velocity - vn * n;
+        xi -= self.tangential_stiffness * dt * vt;
+        let cap = self.friction * fn_mag.abs();
+        let trial2 = xi.length_squared();
+        let (sliding, sliding_power) = if trial2 > cap * cap {
+            let scale = if trial2 > 0.0 { cap / trial2.sqrt() } else { 0.0 };
+            xi *= scale;
+            (true, (trial2 - cap * cap) / (2.0 * self.tangential_stiffness * dt))
+        } else {
+            (false, 0.0)
+        };
+        *spring = xi;
+        ContactOutput {
+            force: fn_mag * n + xi,
+            normal_force: fn_mag,
+            collisional_power,
+            sliding_power,
+            elastic_energy: 0.5 * elastic * c.overlap
+                + 0.5 * xi.length_squared() / self.tangential_stiffness,
+            sliding,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn law(mu: f64) -> LinearSpringDashpot {
+        LinearSpringDashpot::new(1.0, 0.5, mu, false)
+    }
+
+    #[test]
+    fn damping_for_restitution_one_is_zero() {
+        assert_eq!(damping_per_sqrt_mass(1.0, 1.0), 0.0);
+        let l = LinearSpringDashpot::new(1.0, 1.0, 0.0, false);
+        assert_relative_eq!(l.collision_time(0.5), PI * 0.5f64.sqrt(), max_relative = 1e-14);
+    }
+
+    #[test]
+    fn normal_force_has_spring_and_damper() {
+        let l = law(0.0);
+        let mut xi = DVec3::ZERO;
+        let c = ContactInput {
+            overlap: 1e-3,
+            normal: DVec3::Y,
+            velocity: DVec3::new(0.0, -0.01, 0.0),
+            reduced_mass: 0.5,
+        };
+        let out = l.evaluate(&c, &mut xi, 0.01);
+        let b = l.damping(0.5);
+        assert_relative_eq!(out.force.y, 1e-3 + b * 0.01, max_relative = 1e-14);
+        assert_relative_eq!(out.collisional_power, b * 1e-4, max_relative = 1e-14);
+    }
+
+    #[test]
+    fn clipping_removes_tensile_force() {
+        let l = LinearSpringDashpot { clip_tensile: true, ..law(0.3) };
+        let mut xi = DVec3::ZERO;
+        let c = ContactInput {
+            overlap: 1e-4,
+            normal: DVec3::Y,
+            velocity: DVec3::new(0.0, 1.0, 0.0),
+            reduced_mass: 0.5,
+        };
+        let out = l.evaluate(&c, &mut xi, 0.01);
+        assert_eq!(out.normal_force, 0.0);
+        // The released elastic energy is dissipated.
+        assert_relative_eq!(out.collisional_power, 1e-4 * 1.0, max_relative = 1e-14);
+    }
+
+    #[test]
+    fn spring_is_rotated_into_the_tangent_plane_keeping_its_length() {
+        let l = law(10.0);
+        let mut xi = DVec3::new(0.3, 0.4, 0.0); // normal part along y
+        let c = ContactInput {
+            overlap: 1e-2,
+            normal: DVec3::Y,
+            velocity: DVec3::ZERO,
+            reduced_mass: 0.5,
+        };
+        l.evaluate(&c, &mut xi, 0.01);
+        assert!(xi.y.abs() < 1e-15);
+        assert_relative_eq!(xi.length(), 0.5, max_relative = 1e-14);
+    }
+}

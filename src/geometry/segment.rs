@@ -1,0 +1,204 @@
+//! Closest points of two line segments, the core of spherocylinder contact.
+//!
+//! A segment is written as `c + s e`, `s in [-h, h]`, with `e` a unit vector
+//! and `h >= 0` its half length (`h = 0` is a point, i.e. a sphere). The
+//! routine minimises `|(c1 + s e1) - (c2 + t e2)|^2` over the rectangle
+//! `[-h1, h1] x [-h2, h2]` exactly:
+//!
+//! 1. zero-length segments reduce to point-segment projection;
+//! 2. (nearly) parallel segments (`1 - (e1.e2)^2 < PARALLEL_EPS`) whose
+//!    projections overlap take the **midpoint of the overlap interval** (the
+//!    distance is constant along it, and an end point would create a spurious
+//!    torque); disjoint ones take the nearest end;
+//! 3. otherwise the unconstrained minimum is clamped to `s`, `t` is computed
+//!    from it and clamped, and `s` recomputed from the clamped `t` (exact for
+//!    this convex quadratic on a rectangle).
+
+use glam::DVec3;
+
+/// Below this value of `1 - (e1.e2)^2` (angle ~1e-4 rad) segments are
+/// treated as parallel. The distance error of the midpoint rule is then at
+/// most `1e-4` times the overlap length.
+pub const PARALLEL_EPS: f64 = 1e-8;
+
+/// Parameters of the closest points: `p1 = c1 + s e1`, `p2 = c2 + t e2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClosestPoints {
+    pub s: f64,
+    pub t: f64,
+}
+
+#[inline]
+fn clamp(x: f64, h: f64) -> f64 {
+    x.max(-h).min(h)
+}
+
+/// Closest points of segment 1 (`c1`, unit `e1`, half length `h1`) and
+/// segment 2, given `r = c1 - c2` (already the periodic minimum image).
+#[inline]
+pub fn closest_points(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> ClosestPoints {
+    // f(s,t) = |r + s e1 - t e2|^2
+    let b = e1.dot(e2);
+    let d = e1.dot(r);
+    let e = e2.dot(r);
+    if h1 == 0.0 {
+        return ClosestPoints { s: 0.0, t: clamp(e, h2) };
+    }
+    if h2 == 0.0 {
+        return ClosestPoints { s: clamp(-d, h1), t: 0.0 };
+    }
+    let denom = 1.0 - b * b;
+    if denom < PARALLEL_EPS {
+        // Segment 2 covers s in [-d - h2, -d + h2] on the axis of segment 1.
+        let lo = (-d - h2).max(-h1);
+        let hi = (-d + h2).min(h1);
+        let s = if lo <= hi {
+            0.5 * (lo + hi)
+        } else if -d > 0.0 {
+            h1
+        } else {
+            -h1
+        };
+        return ClosestPoints { s, t: clamp(e + b * s, h2) };
+    }
+    let s = clamp((b * e - d) / denom, h1);
+    let t = e + b * s;
+    if t < -h2 {
+        ClosestPoints { s: clamp(-h2 * b - d, h1), t: -h2 }
+    } else if t > h2 {
+        ClosestPoints { s: clamp(h2 * b - d, h1), t: h2 }
+    } else {
+        ClosestPoints { s, t }
+    }
+}
+
+impl ClosestPoints {
+    /// The vector `p1 - p2` between the closest points.
+    #[inline]
+    pub fn separation(&self, r: DVec3, e1: DVec3, e2: DVec3) -> DVec3 {
+        r + self.s * e1 - self.t * e2
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn dist(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> f64 {
+        closest_points(r, e1, h1, e2, h2).separation(r, e1, e2).length()
+    }
+
+    /// Minimum over a fine grid, refined around the best cell: an upper
+    /// bound that converges to the true minimum.
+    fn brute(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> f64 {
+        let f = |s: f64, t: f64| (r + s * e1 - t * e2).length();
+        let n = 200;
+        let (mut bs, mut bt, mut best) = (0.0, 0.0, f64::INFINITY);
+        for a in 0..=n {
+            for c in 0..=n {
+                let s = -h1 + 2.0 * h1 * a as f64 / n as f64;
+                let t = -h2 + 2.0 * h2 * c as f64 / n as f64;
+                let v = f(s, t);
+                if v < best {
+                    (bs, bt, best) = (s, t, v);
+                }
+            }
+        }
+        let (ws, wt) = (2.0 * h1 / n as f64, 2.0 * h2 / n as f64);
+        for a in 0..=n {
+            for c in 0..=n {
+                let s = clamp(bs - ws + 2.0 * ws * a as f64 / n as f64, h1);
+                let t = clamp(bt - wt + 2.0 * wt * c as f64 / n as f64, h2);
+                best = best.min(f(s, t));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn crossing_segments() {
+        let r = DVec3::new(0.0, 0.0, 1.0);
+        let c = closest_points(r, DVec3::X, 1.0, DVec3::Y, 1.0);
+        assert_eq!((c.s, c.t), (0.0, 0.0));
+        assert!((dist(r, DVec3::X, 1.0, DVec3::Y, 1.0) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn parallel_overlapping_takes_midpoint() {
+        // Segment 2 is shifted by 0.5 along x and 1 in y: overlap is s in [-0.5, 1].
+        let r = DVec3::new(-0.5, 1.0, 0.0);
+        let c = closest_points(r, DVec3::X, 1.0, DVec3::X, 1.0);
+        assert!((c.s - 0.25).abs() < 1e-15, "{c:?}");
+        assert!((c.t - (-0.25)).abs() < 1e-15, "{c:?}");
+        // Antiparallel: same answer for s.
+        let c = closest_points(r, DVec3::X, 1.0, -DVec3::X, 1.0);
+        assert!((c.s - 0.25).abs() < 1e-15, "{c:?}");
+        assert!((c.t - 0.25).abs() < 1e-15, "{c:?}");
+    }
+
+    #[test]
+    fn parallel_end_to_end() {
+        let r = DVec3::new(3.0, 0.0, 0.0); // segment 1 to the right of 2
+        let c = closest_points(r, DVec3::X, 1.0, DVec3::X, 1.0);
+        assert_eq!((c.s, c.t), (-1.0, 1.0));
+        assert!((dist(r, DVec3::X, 1.0, DVec3::X, 1.0) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn zero_length_segments() {
+        let r = DVec3::new(0.3, 0.4, 0.0);
+        assert!((dist(r, DVec3::X, 0.0, DVec3::Y, 0.0) - 0.5).abs() < 1e-15);
+        // Point above the middle of a segment.
+        let c = closest_points(DVec3::new(0.2, 1.0, 0.0), DVec3::Z, 0.0, DVec3::X, 1.0);
+        assert_eq!((c.s, c.t), (0.0, 0.2));
+        // Point beyond the end of a segment.
+        let c = closest_points(DVec3::new(-2.0, 1.0, 0.0), DVec3::Z, 0.0, DVec3::X, 1.0);
+        assert_eq!(c.t, -1.0);
+        let c = closest_points(DVec3::new(0.0, 0.0, 5.0), DVec3::Z, 1.0, DVec3::X, 0.0);
+        assert_eq!(c.s, -1.0);
+    }
+
+    #[test]
+    fn t_shape_and_l_shape() {
+        // End of segment 2 touching the middle of segment 1 (T shape).
+        let r = DVec3::new(0.0, -2.0, 0.0);
+        let c = closest_points(r, DVec3::X, 1.0, DVec3::Y, 1.0);
+        assert!((c.s).abs() < 1e-15 && (c.t + 1.0).abs() < 1e-15, "{c:?}");
+        // L shape: both at ends.
+        let r = DVec3::new(2.0, -2.0, 0.0);
+        let c = closest_points(r, DVec3::X, 1.0, DVec3::Y, 1.0);
+        assert!((c.s + 1.0).abs() < 1e-15 && (c.t + 1.0).abs() < 1e-15, "{c:?}");
+    }
+
+    fn unit() -> impl Strategy<Value = DVec3> {
+        (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)
+            .prop_filter("non-zero", |(x, y, z)| x * x + y * y + z * z > 1e-4)
+            .prop_map(|(x, y, z)| DVec3::new(x, y, z).normalize())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+        #[test]
+        fn matches_brute_force(
+            r in (-3.0f64..3.0, -3.0f64..3.0, -3.0f64..3.0).prop_map(|(x, y, z)| DVec3::new(x, y, z)),
+            e1 in unit(), e2 in unit(),
+            h1 in prop_oneof![Just(0.0), 0.0f64..2.5], h2 in prop_oneof![Just(0.0), 0.0f64..2.5],
+            parallel in prop_oneof![Just(0u8), Just(1), Just(2)],
+        ) {
+            // A third of the cases are exactly parallel or antiparallel.
+            let e2 = match parallel { 1 => e1, 2 => -e1, _ => e2 };
+            let c = closest_points(r, e1, h1, e2, h2);
+            prop_assert!(c.s.abs() <= h1 && c.t.abs() <= h2);
+            let d = dist(r, e1, h1, e2, h2);
+            let b = brute(r, e1, h1, e2, h2);
+            // The exact answer is never above the sampled minimum, and the
+            // sampled minimum converges to it (grid error ~ (h/n^2)).
+            prop_assert!(d <= b + 1e-12, "d={d} brute={b}");
+            prop_assert!(b - d < 1e-3, "d={d} brute={b}");
+            // Symmetry: swapping the segments gives the same distance.
+            let d2 = dist(-r, e2, h2, e1, h1);
+            prop_assert!((d - d2).abs() < 1e-12, "d={d} swapped={d2}");
+        }
+    }
+}

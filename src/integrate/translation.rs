@@ -1,0 +1,58 @@
+//! The kick and drift stages of the velocity Verlet step, for all particles.
+
+use super::rotation::free_rotation;
+use crate::domain::LeesEdwardsBox;
+use crate::particles::{omega_from, Particles};
+use glam::DVec3;
+use rayon::prelude::*;
+
+const MIN_LEN: usize = 512;
+
+/// `v += F/m h`, `L += T h`, then refresh `w`.
+pub fn kick(p: &mut Particles, h: f64) {
+    (
+        p.vel.par_iter_mut(),
+        p.ang_mom.par_iter_mut(),
+        p.omega.par_iter_mut(),
+        p.force.par_iter(),
+        p.torque.par_iter(),
+        p.mass.par_iter(),
+        p.axis.par_iter(),
+        p.inertia_par.par_iter(),
+        p.inertia_perp.par_iter(),
+    )
+        .into_par_iter()
+        .with_min_len(MIN_LEN)
+        .for_each(|(v, l, w, f, t, m, e, ip, it)| {
+            *v += *f * (h / m);
+            *l += *t * h;
+            *w = omega_from(*l, *e, *ip, *it);
+        });
+}
+
+/// `x += v dt` (and the non-affine displacement `u += (v - gamma_dot y x) dt`
+/// for the neighbour list), free rotation of `q` by `dt`, refresh `e` and
+/// `w`, and wrap into the box.
+pub fn drift(p: &mut Particles, displacement: &mut [DVec3], domain: &LeesEdwardsBox, dt: f64) {
+    (
+        p.pos.par_iter_mut(),
+        p.vel.par_iter_mut(),
+        displacement.par_iter_mut(),
+        p.orient.par_iter_mut(),
+        p.axis.par_iter_mut(),
+        p.omega.par_iter_mut(),
+        p.ang_mom.par_iter(),
+        p.inertia_par.par_iter(),
+        p.inertia_perp.par_iter(),
+    )
+        .into_par_iter()
+        .with_min_len(MIN_LEN)
+        .for_each(|(x, v, u, q, e, w, l, ip, it)| {
+            *u += (*v - domain.streaming_velocity(*x)) * dt;
+            *x += *v * dt;
+            *q = free_rotation(*q, *l, *ip, *it, dt);
+            *e = *q * DVec3::Z;
+            *w = omega_from(*l, *e, *ip, *it);
+            domain.wrap(x, v);
+        });
+}

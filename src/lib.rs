@@ -1,0 +1,32 @@
+//! rodflow: discrete-element simulation of dense sheared flows of frictional
+//! spherocylinders in a Lees-Edwards box under imposed normal stress.
+//!
+//! Module map (see `ARCHITECTURE.md`):
+//! - [`geometry`]: closest points of two segments;
+//! - [`particles`]: the particle arrays, mass and inertia of a spherocylinder;
+//! - [`contact`]: contact law, tangential history, the force kernel;
+//! - [`neighbour`]: cell grid and Verlet list;
+//! - [`domain`]: the Lees-Edwards box and the barostat;
+//! - [`integrate`]: translation and rotation;
+//! - [`sim`]: the simulation state and the step pipeline;
+//! - [`prepare`]: placement and compression;
+//! - [`observe`]: stress, time series, summary;
+//! - [`config`], [`runner`], [`io`], [`cli`]: configuration, driving a run, files, command line.
+
+pub mod cli;
+pub mod config;
+pub mod contact;
+pub mod domain;
+pub mod error;
+pub mod geometry;
+pub mod integrate;
+pub mod io;
+pub mod neighbour;
+pub mod observe;
+pub mod particles;
+pub mod prepare;
+pub mod runner;
+pub mod sim;
+
+pub use config::Config;
+pub use sim::Simulation;

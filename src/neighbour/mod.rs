@@ -1,0 +1,9 @@
+//! Neighbour search: a cell grid aware of the Lees-Edwards images and a
+//! Verlet pair list with a skin, rebuilt when any two points of two rods
+//! could have come closer by more than the skin.
+
+pub mod cells;
+pub mod verlet;
+
+pub use cells::CellGrid;
+pub use verlet::NeighbourList;

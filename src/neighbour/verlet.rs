@@ -1,0 +1,223 @@
+//! Verlet pair list with skin, built on the cell grid.
+//!
+//! A pair `(i, j)` is listed when the distance of their axis segments is
+//! below `R_i + R_j + skin`. The list stays valid while no two surface
+//! points can have approached by more than `skin`. Since the last build,
+//! any point of rod `i` has moved relative to the mean flow by at most
+//! `|u_i| + h_i |e_i - e_i^0|` (`u_i` the non-affine displacement, `h_i`
+//! the half length, `e_i` the axis); the mean shear moves two rods whose
+//! centres are within the list cutoff `r_list` apart by at most
+//! `gamma_dot t r_list` (this covers the change of the Lees-Edwards offset,
+//! since the offset is the mean flow across the boundary); the barostat's
+//! affine rescaling by at most `|ln(L/L^0)| r_list` per axis. The list is
+//! rebuilt when `2 max_i(...) + (gamma_dot t + sum |ln L/L^0|) r_list >= skin`.
+
+use crate::contact::history;
+use crate::contact::pair::Pair;
+use crate::domain::LeesEdwardsBox;
+use crate::geometry::closest_points;
+use crate::neighbour::CellGrid;
+use crate::particles::Particles;
+use glam::DVec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Particles per parallel work item of the search.
+const CHUNK: usize = 128;
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct NeighbourList {
+    /// Candidate pairs, sorted by key; each carries its tangential history.
+    pub pairs: Vec<Pair>,
+    /// `adjacency[adjacency_start[p]..adjacency_start[p+1]]` lists the
+    /// pairs of particle `p` as `2 * pair + role` (`role` 0: `p` is `i`).
+    pub adjacency_start: Vec<u32>,
+    pub adjacency: Vec<u32>,
+    pub skin: f64,
+    /// Centre-to-centre cutoff of the search: `2 (R_max + h_max) + skin`.
+    pub r_list: f64,
+    /// Non-affine displacement of each particle since the last build.
+    pub displacement: Vec<DVec3>,
+    axis_ref: Vec<DVec3>,
+    lengths_ref: [f64; 3],
+    pub time_since_build: f64,
+    pub builds: u64,
+    /// Touching pairs missing from a new list (must stay 0).
+    pub lost_contacts: u64,
+    #[serde(skip)]
+    grid: CellGrid,
+    #[serde(skip)]
+    scratch: Vec<Pair>,
+    #[serde(skip)]
+    counts: Vec<u32>,
+}
+
+/// Why the list could not be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum NeighbourError {
+    #[error(
+        "box side {axis} = {length:.4} is not larger than twice the neighbour cutoff \
+         {r_list:.4} (2 * particle length + skin): the minimum image would not be unique; \
+         use more particles or a box closer to cubic"
+    )]
+    BoxTooSmall { axis: char, length: f64, r_list: f64 },
+}
+
+impl NeighbourList {
+    pub fn new(skin: f64) -> Self {
+        Self { skin, ..Default::default() }
+    }
+
+    /// Does any listed contact risk being missed at the current state?
+    pub fn needs_rebuild(&self, particles: &Particles, domain: &LeesEdwardsBox) -> bool {
+        if self.adjacency_start.len() != particles.len() + 1 {
+            return true;
+        }
+        let max_move = (
+            self.displacement.par_iter(),
+            particles.axis.par_iter(),
+            self.axis_ref.par_iter(),
+            particles.half_length.par_iter(),
+        )
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|(u, e, e0, h)| u.length() + h * (*e - *e0).length())
+            .reduce(|| 0.0, f64::max);
+        let l = domain.lengths().to_array();
+        let strain: f64 = (0..3).map(|d| (l[d] / self.lengths_ref[d]).ln().abs()).sum();
+        let shear = domain.shear_rate.abs() * self.time_since_build;
+        2.0 * max_move + (shear + strain) * self.r_list >= self.skin
+    }
+
+    /// Rebuild the pair list, carrying the tangential history over.
+    pub fn build(
+        &mut self,
+        particles: &Particles,
+        domain: &LeesEdwardsBox,
+    ) -> Result<(), NeighbourError> {
+        let n = particles.len();
+        self.r_list = particles.max_contact_distance() + self.skin;
+        for (axis, length) in [('x', domain.lx), ('y', domain.ly), ('z', domain.lz)] {
+            if length <= 2.0 * self.r_list {
+                return Err(NeighbourError::BoxTooSmall { axis, length, r_list: self.r_list });
+            }
+        }
+        self.grid.build(&particles.pos, domain, self.r_list);
+
+        // Pass 1: count the partners with a larger identity.
+        self.counts.resize(n, 0);
+        let (grid, skin, r_list) = (&self.grid, self.skin, self.r_list);
+        self.counts.par_chunks_mut(CHUNK).enumerate().for_each(|(c, counts)| {
+            for (k, count) in counts.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                *count = 0;
+                for_each_partner(grid, particles, domain, skin, r_list, i, |_| *count += 1);
+            }
+        });
+        // Pass 2: fill each particle's slice of the new list.
+        let total: usize = self.counts.iter().map(|&c| c as usize).sum();
+        let mut new = std::mem::take(&mut self.scratch);
+        new.clear();
+        new.resize(total, Pair::default());
+        let mut slices: Vec<&mut [Pair]> = Vec::with_capacity(n.div_ceil(CHUNK));
+        let mut rest = &mut new[..];
+        for counts in self.counts.chunks(CHUNK) {
+            let len: usize = counts.iter().map(|&c| c as usize).sum();
+            let (head, tail) = rest.split_at_mut(len);
+            slices.push(head);
+            rest = tail;
+        }
+        slices.into_par_iter().enumerate().for_each(|(c, out)| {
+            let mut k = 0;
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let start = k;
+                for_each_partner(grid, particles, domain, skin, r_list, i, |j| {
+                    out[k] = Pair::new(i as u32, j as u32, particles.id[i], particles.id[j]);
+                    k += 1;
+                });
+                out[start..k].sort_unstable_by_key(|p| p.key);
+            }
+        });
+        if !new.windows(2).all(|w| w[0].key < w[1].key) {
+            new.par_sort_unstable_by_key(|p| p.key);
+        }
+        self.lost_contacts += history::transfer(&self.pairs, &mut new) as u64;
+        std::mem::swap(&mut self.pairs, &mut new);
+        self.scratch = new;
+
+        self.build_adjacency(n);
+        self.displacement.clear();
+        self.displacement.resize(n, DVec3::ZERO);
+        self.axis_ref.clear();
+        self.axis_ref.extend_from_slice(&particles.axis);
+        self.lengths_ref = domain.lengths().to_array();
+        self.time_since_build = 0.0;
+        self.builds += 1;
+        Ok(())
+    }
+
+    fn build_adjacency(&mut self, n: usize) {
+        self.adjacency_start.clear();
+        self.adjacency_start.resize(n + 1, 0);
+        for p in &self.pairs {
+            self.adjacency_start[p.i as usize + 1] += 1;
+            self.adjacency_start[p.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.adjacency_start[k + 1] += self.adjacency_start[k];
+        }
+        self.adjacency.resize(2 * self.pairs.len(), 0);
+        self.counts.clear();
+        self.counts.extend_from_slice(&self.adjacency_start[..n]);
+        for (k, p) in self.pairs.iter().enumerate() {
+            for (role, q) in [(0, p.i), (1, p.j)] {
+                let slot = &mut self.counts[q as usize];
+                self.adjacency[*slot as usize] = 2 * k as u32 + role;
+                *slot += 1;
+            }
+        }
+    }
+
+    /// Number of touching pairs after the last force evaluation.
+    pub fn contact_count(&self) -> usize {
+        self.pairs.iter().filter(|p| p.touching()).count()
+    }
+}
+
+/// Call `f(j)` for each `j` with `id_j > id_i` whose axis segment is within
+/// `R_i + R_j + skin` of that of `i`.
+#[inline]
+fn for_each_partner(
+    grid: &CellGrid,
+    particles: &Particles,
+    domain: &LeesEdwardsBox,
+    skin: f64,
+    r_list: f64,
+    i: usize,
+    mut f: impl FnMut(usize),
+) {
+    let (xi, ei, hi, ri, idi) = (
+        particles.pos[i],
+        particles.axis[i],
+        particles.half_length[i],
+        particles.radius[i],
+        particles.id[i],
+    );
+    grid.for_each_candidate(xi, domain, r_list, |j| {
+        if particles.id[j] <= idi {
+            return;
+        }
+        let (dr, _) = domain.minimum_image(xi - particles.pos[j]);
+        let (hj, rj) = (particles.half_length[j], particles.radius[j]);
+        let reach = ri + rj + skin;
+        let centre = hi + hj + reach;
+        if dr.length_squared() >= centre * centre {
+            return;
+        }
+        let ej = particles.axis[j];
+        let sep = closest_points(dr, ei, hi, ej, hj).separation(dr, ei, ej);
+        if sep.length_squared() < reach * reach {
+            f(j);
+        }
+    });
+}

@@ -1,0 +1,113 @@
+//! Particle state in structure-of-arrays form.
+//!
+//! One `Particles` owns every per-particle array. Orientation is the unit
+//! quaternion `q` taking the body frame (symmetry axis `+z`) to the world
+//! frame; the angular momentum `L` is stored in the world frame and the axis
+//! `e = q z` and angular velocity `w` are derived from `(q, L)` after every
+//! rotation step (see `integrate::rotation`).
+
+pub mod shape;
+
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+
+pub use shape::Spherocylinder;
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Particles {
+    /// Identity, stable under re-sorting: keys the contact history.
+    pub id: Vec<u32>,
+    pub pos: Vec<DVec3>,
+    pub vel: Vec<DVec3>,
+    pub orient: Vec<DQuat>,
+    /// Angular momentum in the world frame.
+    pub ang_mom: Vec<DVec3>,
+    /// Unit symmetry axis in the world frame (derived from `orient`).
+    pub axis: Vec<DVec3>,
+    /// Angular velocity in the world frame (derived from `orient`, `ang_mom`).
+    pub omega: Vec<DVec3>,
+    /// Total contact force of the last force evaluation.
+    pub force: Vec<DVec3>,
+    /// Total contact torque about the centre, world frame.
+    pub torque: Vec<DVec3>,
+    pub radius: Vec<f64>,
+    /// Half length of the axis segment (`0` for a sphere).
+    pub half_length: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub inertia_par: Vec<f64>,
+    pub inertia_perp: Vec<f64>,
+    pub volume: Vec<f64>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Append a particle at rest.
+    pub fn push(&mut self, shape: &Spherocylinder, pos: DVec3, orient: DQuat) {
+        self.id.push(self.pos.len() as u32);
+        self.pos.push(pos);
+        self.vel.push(DVec3::ZERO);
+        self.orient.push(orient);
+        self.ang_mom.push(DVec3::ZERO);
+        self.axis.push(orient * DVec3::Z);
+        self.omega.push(DVec3::ZERO);
+        self.force.push(DVec3::ZERO);
+        self.torque.push(DVec3::ZERO);
+        self.radius.push(shape.radius);
+        self.half_length.push(shape.half_length);
+        self.mass.push(shape.mass);
+        self.inertia_par.push(shape.inertia_par);
+        self.inertia_perp.push(shape.inertia_perp);
+        self.volume.push(shape.volume());
+    }
+
+    /// Angular velocity of particle `i` from its angular momentum:
+    /// `w = L / I_perp + (1/I_par - 1/I_perp) (L.e) e`.
+    #[inline]
+    pub fn angular_velocity(&self, i: usize) -> DVec3 {
+        omega_from(self.ang_mom[i], self.axis[i], self.inertia_par[i], self.inertia_perp[i])
+    }
+
+    /// Recompute `axis` and `omega` of every particle.
+    pub fn update_derived(&mut self) {
+        for i in 0..self.len() {
+            self.axis[i] = self.orient[i] * DVec3::Z;
+            self.omega[i] = self.angular_velocity(i);
+        }
+    }
+
+    /// Rotational kinetic energy of particle `i`: `L.w / 2`.
+    #[inline]
+    pub fn rotational_energy(&self, i: usize) -> f64 {
+        0.5 * self.ang_mom[i].dot(self.omega[i])
+    }
+
+    pub fn total_volume(&self) -> f64 {
+        self.volume.iter().sum()
+    }
+
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(0.0, f64::max)
+    }
+
+    pub fn max_half_length(&self) -> f64 {
+        self.half_length.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// Largest centre-to-centre distance at which two particles can touch.
+    pub fn max_contact_distance(&self) -> f64 {
+        2.0 * (self.max_radius() + self.max_half_length())
+    }
+}
+
+/// `w = L / I_perp + (1/I_par - 1/I_perp) (L.e) e` for an axisymmetric body.
+#[inline]
+pub fn omega_from(l: DVec3, e: DVec3, i_par: f64, i_perp: f64) -> DVec3 {
+    l / i_perp + (1.0 / i_par - 1.0 / i_perp) * l.dot(e) * e
+}

@@ -1,0 +1,198 @@
+//! Preparation of a sheared packing (seeded, reproducible):
+//!
+//! 1. draw the size scale factors (uniform, mean 1, standard deviation
+//!    `polydispersity`) and random orientations;
+//! 2. place the rods one by one at random positions in a dilute box
+//!    (`initial_volume_fraction`), rejecting overlaps;
+//! 3. compress isotropically: at the constant rate `compression_rate` while
+//!    the pressure is below `p_y`, then with the proportional barostat, until
+//!    the pressure is within `pressure_tolerance` of `p_y` and the kinetic
+//!    energy per particle below `kinetic_tolerance p_y d^3`, both averaged
+//!    over windows of 20 collision times;
+//! 4. switch on the shear: velocities get the mean profile `gamma_dot y x`,
+//!    the barostat controls `L_y` only, and clocks restart at zero.
+
+use crate::config::Config;
+use crate::contact::LinearSpringDashpot;
+use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+use crate::error::SimError;
+use crate::geometry::closest_points;
+use crate::particles::{Particles, Spherocylinder};
+use crate::sim::Simulation;
+use glam::{DQuat, DVec3};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Outcome of the compression, for the log.
+#[derive(Clone, Copy, Debug)]
+pub struct Compression {
+    pub steps: u64,
+    pub time: f64,
+    pub converged: bool,
+    pub pressure: f64,
+    pub volume_fraction: f64,
+}
+
+/// Uniformly distributed random rotation (Shoemake).
+pub fn random_orientation(rng: &mut impl Rng) -> DQuat {
+    let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
+    let tau = std::f64::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    DQuat::from_xyzw(a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos())
+}
+
+/// Random non-overlapping placement in a dilute periodic box.
+pub fn place(config: &Config, rng: &mut Xoshiro256PlusPlus) -> Result<(Particles, LeesEdwardsBox), SimError> {
+    let pc = &config.particles;
+    let (lo, hi) = config.scale_range();
+    let shapes: Vec<Spherocylinder> = (0..pc.count)
+        .map(|_| {
+            let s = if hi > lo { rng.random_range(lo..hi) } else { 1.0 };
+            Spherocylinder::new(pc.diameter * s, pc.aspect_ratio, pc.density)
+        })
+        .collect();
+    let volume: f64 = shapes.iter().map(|s| s.volume()).sum();
+    let phi0 = config.preparation.initial_volume_fraction;
+    let (ax, az) = (config.box_shape.lx_over_ly, config.box_shape.lz_over_ly);
+    let ly = (volume / phi0 / (ax * az)).cbrt();
+    let domain = LeesEdwardsBox::new(ax * ly, ly, az * ly, 0.0);
+
+    // Hash grid of already placed rods, cells at least one contact distance wide.
+    let reach = shapes.iter().map(|s| s.length()).fold(0.0, f64::max);
+    let n = [domain.lx, domain.ly, domain.lz].map(|l| ((l / reach).floor() as usize).max(1));
+    let mut cells: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
+    let cell_of = |p: DVec3| {
+        let f = [p.x / domain.lx, (p.y + 0.5 * domain.ly) / domain.ly, p.z / domain.lz];
+        let c: Vec<usize> = (0..3).map(|d| ((f[d] * n[d] as f64) as usize).min(n[d] - 1)).collect();
+        [c[0], c[1], c[2]]
+    };
+    let mut particles = Particles::default();
+    for shape in &shapes {
+        let mut placed = false;
+        for _attempt in 0..10_000 {
+            let pos = DVec3::new(
+                rng.random_range(0.0..domain.lx),
+                rng.random_range(-0.5 * domain.ly..0.5 * domain.ly),
+                rng.random_range(0.0..domain.lz),
+            );
+            let q = random_orientation(rng);
+            let e = q * DVec3::Z;
+            let c = cell_of(pos);
+            let mut free = true;
+            'search: for dz in -1i64..=1 {
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
+                        let k = [dx, dy, dz];
+                        let cc: Vec<usize> =
+                            (0..3).map(|d| (c[d] as i64 + k[d]).rem_euclid(n[d] as i64) as usize).collect();
+                        for &j in &cells[(cc[2] * n[1] + cc[1]) * n[0] + cc[0]] {
+                            let j = j as usize;
+                            let (dr, _) = domain.minimum_image(pos - particles.pos[j]);
+                            let cp = closest_points(dr, e, shape.half_length, particles.axis[j], particles.half_length[j]);
+                            let d = cp.separation(dr, e, particles.axis[j]).length();
+                            if d < shape.radius + particles.radius[j] {
+                                free = false;
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+            if free {
+                let k = cell_of(pos);
+                cells[(k[2] * n[1] + k[1]) * n[0] + k[0]].push(particles.len() as u32);
+                particles.push(shape, pos, q);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return Err(SimError::Placement { count: pc.count, phi: phi0 });
+        }
+    }
+    Ok((particles, domain))
+}
+
+/// Contact law of a configuration.
+pub fn contact_law(config: &Config) -> LinearSpringDashpot {
+    let c = &config.contact;
+    LinearSpringDashpot::new(c.stiffness, c.restitution, c.friction, c.clip_tensile)
+}
+
+/// The barostat of a configuration, in mode `mode`.
+pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
+    let d = config.derived();
+    Barostat {
+        mode,
+        target: config.shear.pressure,
+        gain: config.shear.barostat_gain,
+        rate_scale: config.particles.diameter / (config.contact.stiffness * d.collision_time),
+        fast_compression: None,
+    }
+}
+
+/// Place, compress and return the packing ready for shear (steps 1-3),
+/// reporting progress as the fraction of `max_time` used.
+pub fn compressed_packing(config: &Config, mut progress: impl FnMut(&Simulation)) -> Result<(Simulation, Compression), SimError> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.run.seed);
+    let (particles, domain) = place(config, &mut rng)?;
+    let d = config.derived();
+    let mut baro = barostat(config, BarostatMode::Isotropic);
+    baro.fast_compression = Some(config.preparation.compression_rate / d.inertial_time);
+    let mut sim = Simulation::new(particles, domain, contact_law(config), baro, config.neighbour.skin, d.dt)?;
+
+    let prep = &config.preparation;
+    let target = config.shear.pressure;
+    let window = ((20.0 * d.collision_time / d.dt).round() as u64).max(10);
+    let max_steps = (prep.max_time * d.inertial_time / d.dt).ceil() as u64;
+    let n = sim.particles.len() as f64;
+    let e_scale = target * config.particles.diameter.powi(3);
+    let mut converged = false;
+    while sim.step < max_steps {
+        let (mut p_sum, mut ke_sum) = (0.0, 0.0);
+        for _ in 0..window {
+            sim.step()?;
+            let p = sim.pressure();
+            if p >= target {
+                sim.barostat.fast_compression = None;
+            }
+            p_sum += p;
+            ke_sum += sim.kinetic_energy() + sim.rotational_energy;
+        }
+        sim.check_health(0.5)?;
+        progress(&sim);
+        let (p_mean, ke_mean) = (p_sum / window as f64, ke_sum / window as f64 / n);
+        if sim.barostat.fast_compression.is_none()
+            && (p_mean / target - 1.0).abs() < prep.pressure_tolerance
+            && ke_mean < prep.kinetic_tolerance * e_scale
+        {
+            converged = true;
+            break;
+        }
+    }
+    let report = Compression {
+        steps: sim.step,
+        time: sim.time,
+        converged,
+        pressure: sim.pressure(),
+        volume_fraction: sim.volume_fraction(),
+    };
+    Ok((sim, report))
+}
+
+/// Turn a compressed packing into a sheared one (step 4).
+pub fn start_shear(sim: &mut Simulation, config: &Config) {
+    let d = config.derived();
+    sim.domain.shear_rate = d.shear_rate;
+    sim.domain.offset = 0.0;
+    sim.barostat = barostat(config, BarostatMode::Y);
+    for (x, v) in sim.particles.pos.iter().zip(sim.particles.vel.iter_mut()) {
+        v.x += d.shear_rate * x.y;
+    }
+    sim.step = 0;
+    sim.time = 0.0;
+    sim.strain = 0.0;
+    sim.timers = Default::default();
+    // Refresh the kinetic stress for the new mean flow.
+    sim.refresh_measurement();
+}

@@ -1,0 +1,228 @@
+//! The simulation state and the step pipeline.
+//!
+//! One [`Simulation`] owns all state; [`Simulation::step`] advances it by
+//! `dt` through fixed stages:
+//!
+//! 1. **kick**: `v += F/m dt/2`, `L += T dt/2` (old forces);
+//! 2. **drift**: `x += v dt`, exact free rotation of `q`, Lees-Edwards wrap;
+//! 3. **box control**: advance the image offset by `gamma_dot L_y dt`;
+//!    barostat: rescale the controlled sides and positions by
+//!    `exp(rate dt)` from the last measured pressure;
+//! 4. **neighbours**: rebuild the pair list if the skin may be exhausted;
+//! 5. **forces**: evaluate every pair (contact law, history, dissipation,
+//!    virial) and gather forces and torques per particle;
+//! 6. **kick**: second half kick with the new forces;
+//! 7. **measurement**: kinetic stress (needed by the barostat) and the
+//!    step's stress tensor.
+//!
+//! Observers and writers (time series, summaries) run outside the step on
+//! their own schedule and only read the state.
+
+pub mod timers;
+
+use crate::contact::{compute_forces, ContactSums, LinearSpringDashpot};
+use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+use crate::error::SimError;
+use crate::integrate;
+use crate::neighbour::NeighbourList;
+use crate::observe::stress::{cauchy, kinetic_tensor, Tensor};
+use crate::particles::Particles;
+use serde::{Deserialize, Serialize};
+use timers::{Lap, StageTimers};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Simulation {
+    pub particles: Particles,
+    pub domain: LeesEdwardsBox,
+    pub barostat: Barostat,
+    pub neighbours: NeighbourList,
+    pub law: LinearSpringDashpot,
+    pub dt: f64,
+    pub step: u64,
+    pub time: f64,
+    /// Accumulated shear strain `integral gamma_dot dt`.
+    pub strain: f64,
+    /// Contact sums of the last force evaluation.
+    pub contacts: ContactSums,
+    /// `sum m v* v*` after the last step.
+    pub kinetic: Tensor,
+    /// Rotational kinetic energy after the last step.
+    pub rotational_energy: f64,
+    pub timers: StageTimers,
+    #[serde(skip)]
+    scratch_pairs: Vec<ContactSums>,
+    #[serde(skip)]
+    scratch_kinetic: Vec<(Tensor, f64)>,
+}
+
+impl Simulation {
+    /// Assemble a simulation and evaluate the initial forces.
+    pub fn new(
+        particles: Particles,
+        domain: LeesEdwardsBox,
+        law: LinearSpringDashpot,
+        barostat: Barostat,
+        skin: f64,
+        dt: f64,
+    ) -> Result<Self, SimError> {
+        let mut sim = Simulation {
+            particles,
+            domain,
+            barostat,
+            neighbours: NeighbourList::new(skin),
+            law,
+            dt,
+            step: 0,
+            time: 0.0,
+            strain: 0.0,
+            contacts: ContactSums::default(),
+            kinetic: [[0.0; 3]; 3],
+            rotational_energy: 0.0,
+            timers: StageTimers::default(),
+            scratch_pairs: Vec::new(),
+            scratch_kinetic: Vec::new(),
+        };
+        sim.particles.update_derived();
+        sim.neighbours.build(&sim.particles, &sim.domain)?;
+        sim.contacts = compute_forces(
+            &sim.law,
+            &mut sim.particles,
+            &mut sim.neighbours,
+            &sim.domain,
+            sim.dt,
+            &mut sim.scratch_pairs,
+        );
+        sim.measure();
+        Ok(sim)
+    }
+
+    /// Advance by one time step.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let dt = self.dt;
+        let mut lap = Lap::start();
+        integrate::kick(&mut self.particles, 0.5 * dt);
+        integrate::drift(&mut self.particles, &mut self.neighbours.displacement, &self.domain, dt);
+        lap.lap(&mut self.timers.integration);
+
+        self.domain.advance_offset(dt);
+        self.strain += self.domain.shear_rate * dt;
+        self.control_pressure();
+        self.neighbours.time_since_build += dt;
+        lap.lap(&mut self.timers.box_control);
+
+        if self.neighbours.needs_rebuild(&self.particles, &self.domain) {
+            self.neighbours.build(&self.particles, &self.domain)?;
+        }
+        lap.lap(&mut self.timers.neighbours);
+
+        self.contacts = compute_forces(
+            &self.law,
+            &mut self.particles,
+            &mut self.neighbours,
+            &self.domain,
+            dt,
+            &mut self.scratch_pairs,
+        );
+        integrate::kick(&mut self.particles, 0.5 * dt);
+        lap.lap(&mut self.timers.forces);
+
+        self.measure();
+        self.step += 1;
+        self.time += dt;
+        lap.lap(&mut self.timers.measurement);
+        Ok(())
+    }
+
+    /// Recompute the kinetic part of the stress after the state was edited.
+    pub fn refresh_measurement(&mut self) {
+        self.measure();
+    }
+
+    fn measure(&mut self) {
+        let (k, erot) = kinetic_tensor(&self.particles, &self.domain, &mut self.scratch_kinetic);
+        self.kinetic = k;
+        self.rotational_energy = erot;
+    }
+
+    /// Rescale the controlled box sides and positions by `exp(rate dt)`.
+    fn control_pressure(&mut self) {
+        let p = match self.barostat.mode {
+            BarostatMode::Off => return,
+            BarostatMode::Y => self.pressure_yy(),
+            BarostatMode::Isotropic => self.pressure(),
+        };
+        let rate = self.barostat.strain_rate(p);
+        if rate == 0.0 {
+            return;
+        }
+        let s = (rate * self.dt).exp();
+        let scale = match self.barostat.mode {
+            BarostatMode::Y => glam::DVec3::new(1.0, s, 1.0),
+            _ => glam::DVec3::splat(s),
+        };
+        self.domain.lx *= scale.x;
+        self.domain.ly *= scale.y;
+        self.domain.lz *= scale.z;
+        self.domain.offset *= scale.x;
+        for x in &mut self.particles.pos {
+            *x *= scale;
+        }
+    }
+
+    /// Cauchy stress of the last step (contact part from the last force
+    /// evaluation, kinetic part from the current velocities).
+    pub fn stress(&self) -> Tensor {
+        cauchy(&self.kinetic, &self.contacts.virial, self.domain.volume())
+    }
+
+    /// `p_yy = -sigma_yy`.
+    pub fn pressure_yy(&self) -> f64 {
+        self.stress()[1][1] * -1.0
+    }
+
+    /// `-tr(sigma) / 3`.
+    pub fn pressure(&self) -> f64 {
+        let s = self.stress();
+        -(s[0][0] + s[1][1] + s[2][2]) / 3.0
+    }
+
+    /// Translational kinetic energy relative to the mean flow.
+    pub fn kinetic_energy(&self) -> f64 {
+        0.5 * (self.kinetic[0][0] + self.kinetic[1][1] + self.kinetic[2][2])
+    }
+
+    /// Volume fraction.
+    pub fn volume_fraction(&self) -> f64 {
+        self.particles.total_volume() / self.domain.volume()
+    }
+
+    /// Total linear momentum (lab frame).
+    pub fn momentum(&self) -> glam::DVec3 {
+        self.particles.vel.iter().zip(&self.particles.mass).map(|(v, m)| *v * *m).sum()
+    }
+
+    /// Check that positions and velocities are finite and overlaps moderate.
+    pub fn check_health(&self, max_overlap: f64) -> Result<(), SimError> {
+        let p = &self.particles;
+        for i in 0..p.len() {
+            let what = if !p.pos[i].is_finite() {
+                "position"
+            } else if !p.vel[i].is_finite() {
+                "velocity"
+            } else if !p.ang_mom[i].is_finite() {
+                "angular momentum"
+            } else {
+                continue;
+            };
+            return Err(SimError::NonFinite { step: self.step, particle: i, what });
+        }
+        if self.contacts.max_overlap > max_overlap {
+            return Err(SimError::Overlap {
+                step: self.step,
+                overlap: self.contacts.max_overlap,
+                limit: max_overlap,
+            });
+        }
+        Ok(())
+    }
+}
