@@ -8,7 +8,7 @@ use super::pair::{Pair, SLIDING, TOUCHING};
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::closest_points;
 use crate::neighbour::NeighbourList;
-use crate::particles::Particles;
+use crate::particles::{omega_from, Particles};
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -102,6 +102,19 @@ pub fn compute_forces<L: ContactLaw>(
     total
 }
 
+/// Velocity at the time of the force evaluation, `v(t + dt/2) + F(t) dt / 2m`:
+/// removes the half-step lag of the velocity-dependent forces.
+#[inline]
+fn predicted_velocity(p: &Particles, i: usize, h: f64) -> DVec3 {
+    p.vel[i] + p.force[i] * (h / p.mass[i])
+}
+
+/// Angular velocity predicted like [`predicted_velocity`], from `L + T dt/2`.
+#[inline]
+fn predicted_omega(p: &Particles, i: usize, h: f64) -> DVec3 {
+    omega_from(p.ang_mom[i] + p.torque[i] * h, p.axis[i], p.inertia_par[i], p.inertia_perp[i])
+}
+
 #[inline]
 fn evaluate_pair<L: ContactLaw>(
     law: &L,
@@ -121,6 +134,7 @@ fn evaluate_pair<L: ContactLaw>(
     let reach = ri + rj;
     if d2 >= reach * reach {
         pair.flags = 0;
+        pair.prepaid = 0.0;
         pair.spring = DVec3::ZERO;
         pair.force = DVec3::ZERO;
         return;
@@ -141,13 +155,24 @@ fn evaluate_pair<L: ContactLaw>(
     // Contact point, relative to the centre of i: p_j + (R_j - delta/2) n.
     let arm_i = -dr + cp.t * ej + (rj - 0.5 * overlap) * normal;
     let arm_j = arm_i + dr;
-    let vi = p.vel[i] + p.omega[i].cross(arm_i);
-    let vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
+    let h = 0.5 * dt;
+    let vi = predicted_velocity(p, i, h) + predicted_omega(p, i, h).cross(arm_i);
+    let vj = domain.image_velocity(predicted_velocity(p, j, h), ny) + predicted_omega(p, j, h).cross(arm_j);
+    let step_vi = p.vel[i] + p.omega[i].cross(arm_i);
+    let step_vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
     let (mi, mj) = (p.mass[i], p.mass[j]);
-    let input =
-        ContactInput { overlap, normal, velocity: vi - vj, reduced_mass: mi * mj / (mi + mj) };
+    let input = ContactInput {
+        overlap,
+        normal,
+        velocity: vi - vj,
+        step_velocity: step_vi - step_vj,
+        reduced_mass: mi * mj / (mi + mj),
+        new_contact: !pair.touching(),
+        prepaid: pair.prepaid,
+    };
     let out = law.evaluate(&input, &mut pair.spring, dt);
     pair.force = out.force;
+    pair.prepaid = out.prepay_next;
     pair.arm_i = arm_i;
     pair.arm_j = arm_j;
     pair.flags = TOUCHING | if out.sliding { SLIDING } else { 0 };

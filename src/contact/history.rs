@@ -21,6 +21,7 @@ pub fn transfer(old: &[Pair], new: &mut [Pair]) -> usize {
         if k < new.len() && new[k].key == p.key {
             new[k].spring = p.spring;
             new[k].flags = p.flags;
+            new[k].prepaid = p.prepaid;
             new[k].force = p.force;
             new[k].arm_i = p.arm_i;
             new[k].arm_j = p.arm_j;

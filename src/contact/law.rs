@@ -8,12 +8,31 @@
 //!   (optionally clipped to `F_n >= 0`);
 //! - tangential: the stored spring `xi` is rotated into the current tangent
 //!   plane (normal part removed, magnitude kept), incremented by
-//!   `-k_t v_t dt`, and scaled back to `mu_p |F_n|` if longer (sliding).
+//!   `-k_t v_t dt` (`v_t dt` the tangential relative displacement of the
+//!   step), and scaled back to `mu_p |F_n|` if longer (sliding).
+//!
+//! Sub-step timing of the damping impulse. The force of one evaluation acts
+//! over a window of `dt` centred on it; the damping force jumps at the
+//! onset and at the release of a contact, so the first and the last window
+//! are weighted by the fraction the contact really occupies, estimated from
+//! the overlap and the normal velocity: at the onset `1/2 + delta/(|v_n| dt)`;
+//! when the contact will have opened before the next evaluation
+//! (`0 < delta < v_n dt`) also `1/2 + delta/(v_n dt)`, the part beyond 1
+//! paid in advance for the next window (and deducted there if the contact
+//! lasts after all). Without it the restitution depends on the phase of the
+//! onset relative to the step by `+- b dt / 2m_eff` (about 1.5% at
+//! `dt = t_c/50`); with it (and the velocity prediction of the force
+//! kernel) it is within 0.5% of `e` at any phase.
 //!
 //! Dissipation is bookkept exactly for the discrete scheme:
 //! `P_coll = (k delta - F_n) v_n` (`= b v_n^2` when not clipped) and
-//! `P_slide = (|xi_trial|^2 - |xi|^2) / (2 k_t dt)`, the elastic energy the
-//! Coulomb truncation removes from the spring, per unit time.
+//! `P_slide = -(xi_old + xi_new)/2 . v_t - (|xi_new|^2 - |xi_old|^2)/(2 k_t dt)`
+//! on sliding steps: the work the tangential force does on the slip minus
+//! what the spring stores, i.e. the work of the Coulomb truncation. It is
+//! `mu_p |F_n| |v_t|` in steady sliding and exactly zero while sticking.
+//! (The elastic energy cut off the trial spring, `(|xi_trial|^2 - cap^2)/2k_t`,
+//! would overcount it by `k_t |v_t|^2 dt / 2` per step, which is not small
+//! when `k_t |v_t| dt` is comparable to `mu_p |F_n|`.)
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -26,10 +45,20 @@ pub struct ContactInput {
     pub overlap: f64,
     /// Unit normal pointing from `j` to `i`.
     pub normal: DVec3,
-    /// Velocity of `i` relative to `j` at the contact point.
+    /// Velocity of `i` relative to `j` at the contact point, at the time of
+    /// the evaluation (used by the damping).
     pub velocity: DVec3,
+    /// Relative velocity at the contact point over the last step, i.e. the
+    /// relative displacement divided by `dt` (used by the tangential spring,
+    /// which then behaves like a position-based spring: no numerical
+    /// dissipation while sticking).
+    pub step_velocity: DVec3,
     /// Translational reduced mass `m_i m_j / (m_i + m_j)`.
     pub reduced_mass: f64,
+    /// The pair was not touching at the previous evaluation.
+    pub new_contact: bool,
+    /// Fraction of this step's damping window paid by the previous step.
+    pub prepaid: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -45,6 +74,8 @@ pub struct ContactOutput {
     /// Elastic energy stored in the normal and tangential springs.
     pub elastic_energy: f64,
     pub sliding: bool,
+    /// Fraction of the next step's damping window paid by this one.
+    pub prepay_next: f64,
 }
 
 /// A pairwise contact force law, monomorphised into the force kernel.
@@ -95,12 +126,27 @@ pub fn damping_per_sqrt_mass(stiffness: f64, restitution: f64) -> f64 {
     2.0 * stiffness.sqrt() * (-ln_e) / (PI * PI + ln_e * ln_e).sqrt()
 }
 
+/// `(weight of this step's damping, part of it prepaid for the next step)`.
+#[inline]
+fn damping_window(overlap: f64, vn: f64, new_contact: bool, prepaid: f64, dt: f64) -> (f64, f64) {
+    let natural = if new_contact && vn < 0.0 {
+        (0.5 - overlap / (vn * dt)).min(1.5)
+    } else if vn > 0.0 && overlap < vn * dt {
+        0.5 + overlap / (vn * dt)
+    } else {
+        1.0
+    };
+    let weight = (natural - prepaid).max(0.0);
+    (weight, if new_contact { 0.0 } else { (natural - 1.0).max(0.0) })
+}
+
 impl ContactLaw for LinearSpringDashpot {
     #[inline]
     fn evaluate(&self, c: &ContactInput, spring: &mut DVec3, dt: f64) -> ContactOutput {
         let n = c.normal;
         let vn = c.velocity.dot(n);
-        let b = self.damping(c.reduced_mass);
+        let (weight, prepay_next) = damping_window(c.overlap, vn, c.new_contact, c.prepaid, dt);
+        let b = self.damping(c.reduced_mass) * weight;
         let elastic = self.normal_stiffness * c.overlap;
         let mut fn_mag = elastic - b * vn;
         if self.clip_tensile && fn_mag < 0.0 {
@@ -115,14 +161,20 @@ impl ContactLaw for LinearSpringDashpot {
         if proj_len2 > 0.0 {
             xi *= (old_len2 / proj_len2).sqrt();
         }
-        let vt = c.velocity - vn * n;
+        let rotated = xi;
+        let vt = c.step_velocity - c.step_velocity.dot(n) * n;
         xi -= self.tangential_stiffness * dt * vt;
         let cap = self.friction * fn_mag.abs();
         let trial2 = xi.length_squared();
         let (sliding, sliding_power) = if trial2 > cap * cap {
             let scale = if trial2 > 0.0 { cap / trial2.sqrt() } else { 0.0 };
             xi *= scale;
-            (true, (trial2 - cap * cap) / (2.0 * self.tangential_stiffness * dt))
+            // Work of the (midpoint) spring force on the slip, minus the
+            // change of the spring energy: mu |F_n| |v_t| in steady sliding.
+            let work = -0.5 * (rotated + xi).dot(vt);
+            let stored = (xi.length_squared() - rotated.length_squared())
+                / (2.0 * self.tangential_stiffness * dt);
+            (true, work - stored)
         } else {
             (false, 0.0)
         };
@@ -135,6 +187,7 @@ impl ContactLaw for LinearSpringDashpot {
             elastic_energy: 0.5 * elastic * c.overlap
                 + 0.5 * xi.length_squared() / self.tangential_stiffness,
             sliding,
+            prepay_next,
         }
     }
 }
@@ -163,7 +216,10 @@ mod tests {
             overlap: 1e-3,
             normal: DVec3::Y,
             velocity: DVec3::new(0.0, -0.01, 0.0),
+            step_velocity: DVec3::new(0.0, -0.01, 0.0),
             reduced_mass: 0.5,
+            new_contact: false,
+            prepaid: 0.0,
         };
         let out = l.evaluate(&c, &mut xi, 0.01);
         let b = l.damping(0.5);
@@ -179,7 +235,10 @@ mod tests {
             overlap: 1e-4,
             normal: DVec3::Y,
             velocity: DVec3::new(0.0, 1.0, 0.0),
+            step_velocity: DVec3::new(0.0, 1.0, 0.0),
             reduced_mass: 0.5,
+            new_contact: false,
+            prepaid: 0.0,
         };
         let out = l.evaluate(&c, &mut xi, 0.01);
         assert_eq!(out.normal_force, 0.0);
@@ -195,7 +254,10 @@ mod tests {
             overlap: 1e-2,
             normal: DVec3::Y,
             velocity: DVec3::ZERO,
+            step_velocity: DVec3::ZERO,
             reduced_mass: 0.5,
+            new_contact: false,
+            prepaid: 0.0,
         };
         l.evaluate(&c, &mut xi, 0.01);
         assert!(xi.y.abs() < 1e-15);

@@ -24,6 +24,9 @@ pub struct Pair {
     pub arm_i: DVec3,
     /// Contact point relative to the centre of the image of `j`.
     pub arm_j: DVec3,
+    /// Fraction of the next step's damping window already applied (see
+    /// `contact::law`).
+    pub prepaid: f64,
     /// `TOUCHING | SLIDING` bits.
     pub flags: u8,
 }

@@ -1,0 +1,46 @@
+//! Helpers shared by the physics tests.
+#![allow(dead_code)]
+
+use glam::{DQuat, DVec3};
+use rodflow::contact::LinearSpringDashpot;
+use rodflow::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+use rodflow::particles::{Particles, Spherocylinder};
+use rodflow::Simulation;
+
+pub fn no_barostat() -> Barostat {
+    Barostat { mode: BarostatMode::Off, target: 1.0, gain: 0.0, rate_scale: 0.0, fast_compression: None }
+}
+
+/// A simulation of the given particles in a large periodic box without shear.
+pub fn free_simulation(particles: Particles, law: LinearSpringDashpot, steps_per_collision: f64) -> Simulation {
+    let m = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+    let dt = law.collision_time(0.5 * m) / steps_per_collision;
+    let domain = LeesEdwardsBox::new(30.0, 30.0, 30.0, 0.0);
+    Simulation::new(particles, domain, law, no_barostat(), 0.2, dt).unwrap()
+}
+
+/// Two equal particles of aspect ratio `alpha`, axes along `axis`, centres
+/// `gap` apart along x (surface to surface), approaching at `speed` each.
+pub fn binary_pair(alpha: f64, axis: DVec3, gap: f64, speed: f64) -> Particles {
+    let shape = Spherocylinder::new(1.0, alpha, 1.0);
+    let q = DQuat::from_rotation_arc(DVec3::Z, axis.normalize());
+    let mut p = Particles::default();
+    let c = DVec3::new(15.0, 0.0, 15.0);
+    let off = DVec3::new(0.5 + 0.5 * gap, 0.0, 0.0);
+    p.push(&shape, c - off, q);
+    p.push(&shape, c + off, q);
+    p.vel[0] = DVec3::new(speed, 0.0, 0.0);
+    p.vel[1] = DVec3::new(-speed, 0.0, 0.0);
+    p
+}
+
+/// Total energy: kinetic (translation + rotation) and elastic.
+pub fn total_energy(sim: &Simulation) -> f64 {
+    sim.kinetic_energy() + sim.rotational_energy + sim.contacts.elastic_energy
+}
+
+/// Total angular momentum about the origin, lab frame (no periodic images involved).
+pub fn angular_momentum(sim: &Simulation) -> DVec3 {
+    let p = &sim.particles;
+    (0..p.len()).map(|i| p.ang_mom[i] + p.pos[i].cross(p.vel[i] * p.mass[i])).sum()
+}
