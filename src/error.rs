@@ -7,7 +7,11 @@ pub enum ConfigError {
     #[error("invalid configuration file: {message}")]
     Parse { message: String },
     #[error("`{key}` = {value} is out of range: allowed is {allowed}")]
-    OutOfRange { key: String, value: String, allowed: String },
+    OutOfRange {
+        key: String,
+        value: String,
+        allowed: String,
+    },
     #[error("bad --set `{arg}`: {message}")]
     Override { arg: String, message: String },
 }
@@ -20,7 +24,11 @@ pub enum SimError {
         "the simulation blew up at step {step}: {what} of particle {particle} is not finite; \
          the time step may be too long for the stiffness"
     )]
-    NonFinite { step: u64, particle: usize, what: &'static str },
+    NonFinite {
+        step: u64,
+        particle: usize,
+        what: &'static str,
+    },
     #[error(
         "overlap of {overlap:.3} diameters at step {step} exceeds the limit of {limit}: \
          the time step is too long or the pressure too high for the stiffness"
@@ -37,7 +45,10 @@ pub enum RunError {
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error("{context}: {source}")]
-    Io { context: String, source: std::io::Error },
+    Io {
+        context: String,
+        source: std::io::Error,
+    },
 }
 
 impl RunError {

@@ -38,16 +38,28 @@ pub fn random_orientation(rng: &mut impl Rng) -> DQuat {
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
     let tau = std::f64::consts::TAU;
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
-    DQuat::from_xyzw(a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos())
+    DQuat::from_xyzw(
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    )
 }
 
 /// Random non-overlapping placement in a dilute periodic box.
-pub fn place(config: &Config, rng: &mut Xoshiro256PlusPlus) -> Result<(Particles, LeesEdwardsBox), SimError> {
+pub fn place(
+    config: &Config,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<(Particles, LeesEdwardsBox), SimError> {
     let pc = &config.particles;
     let (lo, hi) = config.scale_range();
     let shapes: Vec<Spherocylinder> = (0..pc.count)
         .map(|_| {
-            let s = if hi > lo { rng.random_range(lo..hi) } else { 1.0 };
+            let s = if hi > lo {
+                rng.random_range(lo..hi)
+            } else {
+                1.0
+            };
             Spherocylinder::new(pc.diameter * s, pc.aspect_ratio, pc.density)
         })
         .collect();
@@ -62,8 +74,14 @@ pub fn place(config: &Config, rng: &mut Xoshiro256PlusPlus) -> Result<(Particles
     let n = [domain.lx, domain.ly, domain.lz].map(|l| ((l / reach).floor() as usize).max(1));
     let mut cells: Vec<Vec<u32>> = vec![Vec::new(); n[0] * n[1] * n[2]];
     let cell_of = |p: DVec3| {
-        let f = [p.x / domain.lx, (p.y + 0.5 * domain.ly) / domain.ly, p.z / domain.lz];
-        let c: Vec<usize> = (0..3).map(|d| ((f[d] * n[d] as f64) as usize).min(n[d] - 1)).collect();
+        let f = [
+            p.x / domain.lx,
+            (p.y + 0.5 * domain.ly) / domain.ly,
+            p.z / domain.lz,
+        ];
+        let c: Vec<usize> = (0..3)
+            .map(|d| ((f[d] * n[d] as f64) as usize).min(n[d] - 1))
+            .collect();
         [c[0], c[1], c[2]]
     };
     let mut particles = Particles::default();
@@ -83,12 +101,19 @@ pub fn place(config: &Config, rng: &mut Xoshiro256PlusPlus) -> Result<(Particles
                 for dy in -1i64..=1 {
                     for dx in -1i64..=1 {
                         let k = [dx, dy, dz];
-                        let cc: Vec<usize> =
-                            (0..3).map(|d| (c[d] as i64 + k[d]).rem_euclid(n[d] as i64) as usize).collect();
+                        let cc: Vec<usize> = (0..3)
+                            .map(|d| (c[d] as i64 + k[d]).rem_euclid(n[d] as i64) as usize)
+                            .collect();
                         for &j in &cells[(cc[2] * n[1] + cc[1]) * n[0] + cc[0]] {
                             let j = j as usize;
                             let (dr, _) = domain.minimum_image(pos - particles.pos[j]);
-                            let cp = closest_points(dr, e, shape.half_length, particles.axis[j], particles.half_length[j]);
+                            let cp = closest_points(
+                                dr,
+                                e,
+                                shape.half_length,
+                                particles.axis[j],
+                                particles.half_length[j],
+                            );
                             let d = cp.separation(dr, e, particles.axis[j]).length();
                             if d < shape.radius + particles.radius[j] {
                                 free = false;
@@ -107,7 +132,10 @@ pub fn place(config: &Config, rng: &mut Xoshiro256PlusPlus) -> Result<(Particles
             }
         }
         if !placed {
-            return Err(SimError::Placement { count: pc.count, phi: phi0 });
+            return Err(SimError::Placement {
+                count: pc.count,
+                phi: phi0,
+            });
         }
     }
     Ok((particles, domain))
@@ -133,13 +161,23 @@ pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
 
 /// Place, compress and return the packing ready for shear (steps 1-3),
 /// reporting progress as the fraction of `max_time` used.
-pub fn compressed_packing(config: &Config, mut progress: impl FnMut(&Simulation)) -> Result<(Simulation, Compression), SimError> {
+pub fn compressed_packing(
+    config: &Config,
+    mut progress: impl FnMut(&Simulation),
+) -> Result<(Simulation, Compression), SimError> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.run.seed);
     let (particles, domain) = place(config, &mut rng)?;
     let d = config.derived();
     let mut baro = barostat(config, BarostatMode::Isotropic);
     baro.fast_compression = Some(config.preparation.compression_rate / d.inertial_time);
-    let mut sim = Simulation::new(particles, domain, contact_law(config), baro, config.neighbour.skin, d.dt)?;
+    let mut sim = Simulation::new(
+        particles,
+        domain,
+        contact_law(config),
+        baro,
+        config.neighbour.skin,
+        d.dt,
+    )?;
 
     let prep = &config.preparation;
     let target = config.shear.pressure;

@@ -72,7 +72,12 @@ pub fn run(config: &Config, out: &Path, monitor: &mut dyn Monitor) -> Result<Out
     pool.install(|| run_in_pool(config, out, monitor, pool.current_num_threads()))
 }
 
-fn run_in_pool(config: &Config, out: &Path, monitor: &mut dyn Monitor, threads: usize) -> Result<Outcome, RunError> {
+fn run_in_pool(
+    config: &Config,
+    out: &Path,
+    monitor: &mut dyn Monitor,
+    threads: usize,
+) -> Result<Outcome, RunError> {
     std::fs::create_dir_all(out).map_err(RunError::io(format!("creating {}", out.display())))?;
     let config_path = out.join("config.toml");
     write_atomic(&config_path, template::commented(config).as_bytes())
@@ -98,9 +103,13 @@ fn run_in_pool(config: &Config, out: &Path, monitor: &mut dyn Monitor, threads: 
     let prep_wall = wall.elapsed().as_secs_f64();
 
     let ts_path = out.join("timeseries.csv");
-    let file = std::fs::File::create(&ts_path).map_err(RunError::io(format!("creating {}", ts_path.display())))?;
+    let file = std::fs::File::create(&ts_path)
+        .map_err(RunError::io(format!("creating {}", ts_path.display())))?;
     let mut csv = csv::Writer::from_writer(std::io::BufWriter::new(file));
-    let csv_err = |e: csv::Error| RunError::Io { context: format!("writing {}", ts_path.display()), source: e.into() };
+    let csv_err = |e: csv::Error| RunError::Io {
+        context: format!("writing {}", ts_path.display()),
+        source: e.into(),
+    };
     csv.write_record(COLUMNS).map_err(csv_err)?;
 
     let mut sampler = Sampler::default();
@@ -113,8 +122,10 @@ fn run_in_pool(config: &Config, out: &Path, monitor: &mut dyn Monitor, threads: 
         if sim.step % d.sample_steps == 0 || sim.step == d.shear_steps {
             sim.check_health(0.5)?;
             let row = sampler.row(&sim, config);
-            csv.write_record(row.iter().map(|v| v.to_string())).map_err(csv_err)?;
-            csv.flush().map_err(RunError::io(format!("writing {}", ts_path.display())))?;
+            csv.write_record(row.iter().map(|v| v.to_string()))
+                .map_err(csv_err)?;
+            csv.flush()
+                .map_err(RunError::io(format!("writing {}", ts_path.display())))?;
             let elapsed = shear_wall.elapsed().as_secs_f64();
             monitor.shearing(&Progress {
                 strain: sim.strain,
@@ -127,7 +138,8 @@ fn run_in_pool(config: &Config, out: &Path, monitor: &mut dyn Monitor, threads: 
             rows.push(row);
         }
     }
-    csv.flush().map_err(RunError::io(format!("writing {}", ts_path.display())))?;
+    csv.flush()
+        .map_err(RunError::io(format!("writing {}", ts_path.display())))?;
     drop(csv);
     monitor.finished();
 
@@ -160,8 +172,13 @@ fn run_in_pool(config: &Config, out: &Path, monitor: &mut dyn Monitor, threads: 
     let summary_path = out.join("summary.json");
     let mut text = serde_json::to_string_pretty(&summary).expect("json");
     text.push('\n');
-    write_atomic(&summary_path, text.as_bytes()).map_err(RunError::io(format!("writing {}", summary_path.display())))?;
-    Ok(Outcome { rows, summary, simulation: sim })
+    write_atomic(&summary_path, text.as_bytes())
+        .map_err(RunError::io(format!("writing {}", summary_path.display())))?;
+    Ok(Outcome {
+        rows,
+        summary,
+        simulation: sim,
+    })
 }
 
 fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
@@ -170,7 +187,9 @@ fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
         c.steps, c.volume_fraction, c.pressure
     );
     if !c.converged {
-        text.push_str(" (did not meet the stability tolerances within preparation.max_time; shearing anyway)");
+        text.push_str(
+            " (did not meet the stability tolerances within preparation.max_time; shearing anyway)",
+        );
     }
     monitor.message(&text);
     let _ = std::io::stderr().flush();

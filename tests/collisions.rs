@@ -20,7 +20,9 @@ fn collide(alpha: f64, axis: DVec3, e: f64, gap: f64) -> (f64, f64) {
     for _ in 0..100_000 {
         sim.step().unwrap();
         let touching = sim.contacts.contacts > 0;
-        max_w = max_w.max(sim.particles.omega[0].length()).max(sim.particles.omega[1].length());
+        max_w = max_w
+            .max(sim.particles.omega[0].length())
+            .max(sim.particles.omega[1].length());
         if touched && !touching {
             let v_after = (sim.particles.vel[0] - sim.particles.vel[1]).x;
             return (-v_after / v_before, max_w);
@@ -40,7 +42,10 @@ fn head_on_spheres_restitution() {
     for e in [0.5, 0.3, 0.8, 0.95] {
         for gap in gaps() {
             let (measured, w) = collide(1.0, DVec3::Z, e, gap);
-            assert!((measured / e - 1.0).abs() < 5e-3, "e = {e}, gap {gap}: measured {measured}");
+            assert!(
+                (measured / e - 1.0).abs() < 5e-3,
+                "e = {e}, gap {gap}: measured {measured}"
+            );
             assert_eq!(w, 0.0);
         }
     }
@@ -52,7 +57,10 @@ fn broadside_rods_restitution_without_rotation() {
         for axis in [DVec3::Z, DVec3::Y] {
             for gap in gaps() {
                 let (measured, w) = collide(alpha, axis, 0.5, gap);
-                assert!((measured / 0.5 - 1.0).abs() < 5e-3, "alpha = {alpha}, gap {gap}: measured {measured}");
+                assert!(
+                    (measured / 0.5 - 1.0).abs() < 5e-3,
+                    "alpha = {alpha}, gap {gap}: measured {measured}"
+                );
                 assert!(w < 1e-12, "alpha = {alpha}: rotation excited, |w| = {w}");
             }
         }

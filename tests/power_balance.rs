@@ -31,7 +31,10 @@ fn shear_work_equals_dissipation() {
     let de = energy(&sim) - e0;
     let residual = work - dissipated - barostat - de;
     println!("work {work:.5e} dissipated {dissipated:.5e} barostat {barostat:.5e} dE {de:.5e}");
-    assert!(residual.abs() < 5e-3 * work, "residual {residual:.3e} of work {work:.3e}");
+    assert!(
+        residual.abs() < 5e-3 * work,
+        "residual {residual:.3e} of work {work:.3e}"
+    );
     // Both dissipation channels are active at mu_p = 0.4, I = 0.1.
     assert!(sim.contacts.sliding > 0);
 }

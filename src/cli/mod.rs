@@ -9,7 +9,11 @@ use miette::{miette, IntoDiagnostic};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
-#[command(name = "rodflow", version, about = "DEM rheology of sheared frictional spherocylinders")]
+#[command(
+    name = "rodflow",
+    version,
+    about = "DEM rheology of sheared frictional spherocylinders"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -42,22 +46,36 @@ pub fn main() -> miette::Result<()> {
             print!("{}", template::default_toml());
             Ok(())
         }
-        Command::Run { config, out, set, quiet } => {
+        Command::Run {
+            config,
+            out,
+            set,
+            quiet,
+        } => {
             let (text, stem) = match &config {
                 Some(path) => (
                     std::fs::read_to_string(path)
                         .into_diagnostic()
                         .map_err(|e| e.wrap_err(format!("reading {}", path.display())))?,
-                    path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or("run".into()),
+                    path.file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or("run".into()),
                 ),
                 None => (String::new(), "default".to_string()),
             };
             let cfg = overrides::resolve(&text, &set).map_err(|e| {
-                let source = config.as_ref().map(|p| p.display().to_string()).unwrap_or("the built-in default".into());
-                miette!(help = "`rodflow config` prints every key with its default and meaning", "{e}")
-                    .wrap_err(format!("configuration from {source}"))
+                let source = config
+                    .as_ref()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or("the built-in default".into());
+                miette!(
+                    help = "`rodflow config` prints every key with its default and meaning",
+                    "{e}"
+                )
+                .wrap_err(format!("configuration from {source}"))
             })?;
-            let out = out.unwrap_or_else(|| crate::io::run_dir::fresh(&PathBuf::from("runs"), &stem));
+            let out =
+                out.unwrap_or_else(|| crate::io::run_dir::fresh(&PathBuf::from("runs"), &stem));
             let mut monitor = progress::Terminal::new(quiet);
             let outcome = runner::run(&cfg, &out, &mut monitor).map_err(|e| miette!("{e}"))?;
             if !quiet {

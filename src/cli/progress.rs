@@ -15,7 +15,12 @@ pub struct Terminal {
 
 impl Terminal {
     pub fn new(quiet: bool) -> Self {
-        Self { quiet, bar: None, last_log: None, tty: std::io::stderr().is_terminal() }
+        Self {
+            quiet,
+            bar: None,
+            last_log: None,
+            tty: std::io::stderr().is_terminal(),
+        }
     }
 
     fn due(&mut self) -> bool {
@@ -67,9 +72,7 @@ impl Monitor for Terminal {
         if self.tty {
             let bar = self.bar.get_or_insert_with(|| {
                 let b = ProgressBar::new(1000);
-                b.set_style(
-                    ProgressStyle::with_template("{bar:30} {msg}").expect("template"),
-                );
+                b.set_style(ProgressStyle::with_template("{bar:30} {msg}").expect("template"));
                 b
             });
             bar.set_position((p.fraction() * 1000.0) as u64);

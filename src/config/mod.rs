@@ -37,7 +37,13 @@ pub struct ParticlesConfig {
 
 impl Default for ParticlesConfig {
     fn default() -> Self {
-        Self { count: 1000, aspect_ratio: 2.0, polydispersity: 0.1, diameter: 1.0, density: 1.0 }
+        Self {
+            count: 1000,
+            aspect_ratio: 2.0,
+            polydispersity: 0.1,
+            diameter: 1.0,
+            density: 1.0,
+        }
     }
 }
 
@@ -52,7 +58,12 @@ pub struct ContactConfig {
 
 impl Default for ContactConfig {
     fn default() -> Self {
-        Self { stiffness: 1.0, restitution: 0.5, friction: 0.4, clip_tensile: false }
+        Self {
+            stiffness: 1.0,
+            restitution: 0.5,
+            friction: 0.4,
+            clip_tensile: false,
+        }
     }
 }
 
@@ -66,7 +77,11 @@ pub struct ShearConfig {
 
 impl Default for ShearConfig {
     fn default() -> Self {
-        Self { inertial_number: 0.1, pressure: 1e-3, barostat_gain: 0.1 }
+        Self {
+            inertial_number: 0.1,
+            pressure: 1e-3,
+            barostat_gain: 1.0,
+        }
     }
 }
 
@@ -79,7 +94,10 @@ pub struct BoxConfig {
 
 impl Default for BoxConfig {
     fn default() -> Self {
-        Self { lx_over_ly: 1.0, lz_over_ly: 1.0 }
+        Self {
+            lx_over_ly: 1.0,
+            lz_over_ly: 1.0,
+        }
     }
 }
 
@@ -130,7 +148,13 @@ pub struct RunConfig {
 
 impl Default for RunConfig {
     fn default() -> Self {
-        Self { strain: 20.0, seed: 1, threads: 0, dt: 0.0, steps_per_collision: 50.0 }
+        Self {
+            strain: 20.0,
+            seed: 1,
+            threads: 0,
+            dt: 0.0,
+            steps_per_collision: 50.0,
+        }
     }
 }
 
@@ -143,7 +167,10 @@ pub struct OutputConfig {
 
 impl Default for OutputConfig {
     fn default() -> Self {
-        Self { sample_strain: 0.01, average_from: 0.5 }
+        Self {
+            sample_strain: 0.01,
+            average_from: 0.5,
+        }
     }
 }
 
@@ -192,8 +219,11 @@ impl Config {
         );
         let m = self.lightest().mass;
         let collision_time = law.collision_time(0.5 * m);
-        let dt =
-            if self.run.dt > 0.0 { self.run.dt } else { collision_time / self.run.steps_per_collision };
+        let dt = if self.run.dt > 0.0 {
+            self.run.dt
+        } else {
+            collision_time / self.run.steps_per_collision
+        };
         let inertial_time = p.diameter * (p.density / self.shear.pressure).sqrt();
         let shear_rate = self.shear.inertial_number / inertial_time;
         let steps_per_strain = 1.0 / (shear_rate * dt);
@@ -209,7 +239,12 @@ impl Config {
 
     /// Check every value against its allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn check(ok: bool, key: &str, value: impl ToString, allowed: &str) -> Result<(), ConfigError> {
+        fn check(
+            ok: bool,
+            key: &str,
+            value: impl ToString,
+            allowed: &str,
+        ) -> Result<(), ConfigError> {
             if ok {
                 Ok(())
             } else {
@@ -222,46 +257,170 @@ impl Config {
         }
         let p = &self.particles;
         check(p.count >= 2, "particles.count", p.count, "an integer >= 2")?;
-        check(p.aspect_ratio >= 1.0 && p.aspect_ratio <= 50.0, "particles.aspect_ratio", p.aspect_ratio, "1 <= alpha <= 50 (1 is a sphere)")?;
+        check(
+            p.aspect_ratio >= 1.0 && p.aspect_ratio <= 50.0,
+            "particles.aspect_ratio",
+            p.aspect_ratio,
+            "1 <= alpha <= 50 (1 is a sphere)",
+        )?;
         check(
             p.polydispersity >= 0.0 && p.polydispersity * 3f64.sqrt() < 0.95,
             "particles.polydispersity",
             p.polydispersity,
             "0 <= sigma < 0.548 (the uniform size distribution on [1 - sqrt(3) sigma, 1 + sqrt(3) sigma] must stay positive)",
         )?;
-        check(p.diameter > 0.0 && p.diameter.is_finite(), "particles.diameter", p.diameter, "a positive number")?;
-        check(p.density > 0.0 && p.density.is_finite(), "particles.density", p.density, "a positive number")?;
+        check(
+            p.diameter > 0.0 && p.diameter.is_finite(),
+            "particles.diameter",
+            p.diameter,
+            "a positive number",
+        )?;
+        check(
+            p.density > 0.0 && p.density.is_finite(),
+            "particles.density",
+            p.density,
+            "a positive number",
+        )?;
         let c = &self.contact;
-        check(c.stiffness > 0.0 && c.stiffness.is_finite(), "contact.stiffness", c.stiffness, "a positive number")?;
-        check(c.restitution > 0.0 && c.restitution <= 1.0, "contact.restitution", c.restitution, "0 < e <= 1")?;
-        check(c.friction >= 0.0 && c.friction.is_finite(), "contact.friction", c.friction, "mu_p >= 0")?;
+        check(
+            c.stiffness > 0.0 && c.stiffness.is_finite(),
+            "contact.stiffness",
+            c.stiffness,
+            "a positive number",
+        )?;
+        check(
+            c.restitution > 0.0 && c.restitution <= 1.0,
+            "contact.restitution",
+            c.restitution,
+            "0 < e <= 1",
+        )?;
+        check(
+            c.friction >= 0.0 && c.friction.is_finite(),
+            "contact.friction",
+            c.friction,
+            "mu_p >= 0",
+        )?;
         let s = &self.shear;
-        check(s.inertial_number >= 0.0 && s.inertial_number <= 10.0, "shear.inertial_number", s.inertial_number, "0 <= I <= 10")?;
-        check(s.pressure > 0.0 && s.pressure.is_finite(), "shear.pressure", s.pressure, "a positive number (in units of k/d)")?;
-        check(s.barostat_gain > 0.0 && s.barostat_gain <= 10.0, "shear.barostat_gain", s.barostat_gain, "0 < g <= 10")?;
+        check(
+            s.inertial_number >= 0.0 && s.inertial_number <= 10.0,
+            "shear.inertial_number",
+            s.inertial_number,
+            "0 <= I <= 10",
+        )?;
+        check(
+            s.pressure > 0.0 && s.pressure.is_finite(),
+            "shear.pressure",
+            s.pressure,
+            "a positive number (in units of k/d)",
+        )?;
+        check(
+            s.barostat_gain > 0.0 && s.barostat_gain <= 10.0,
+            "shear.barostat_gain",
+            s.barostat_gain,
+            "0 < g <= 10",
+        )?;
         let b = &self.box_shape;
-        check(b.lx_over_ly > 0.1 && b.lx_over_ly < 10.0, "box.lx_over_ly", b.lx_over_ly, "0.1 < Lx/Ly < 10")?;
-        check(b.lz_over_ly > 0.1 && b.lz_over_ly < 10.0, "box.lz_over_ly", b.lz_over_ly, "0.1 < Lz/Ly < 10")?;
+        check(
+            b.lx_over_ly > 0.1 && b.lx_over_ly < 10.0,
+            "box.lx_over_ly",
+            b.lx_over_ly,
+            "0.1 < Lx/Ly < 10",
+        )?;
+        check(
+            b.lz_over_ly > 0.1 && b.lz_over_ly < 10.0,
+            "box.lz_over_ly",
+            b.lz_over_ly,
+            "0.1 < Lz/Ly < 10",
+        )?;
         let n = &self.neighbour;
-        check(n.skin > 0.0 && n.skin <= 5.0, "neighbour.skin", n.skin, "0 < skin <= 5 (in units of d)")?;
+        check(
+            n.skin > 0.0 && n.skin <= 5.0,
+            "neighbour.skin",
+            n.skin,
+            "0 < skin <= 5 (in units of d)",
+        )?;
         let q = &self.preparation;
-        check(q.initial_volume_fraction > 0.0 && q.initial_volume_fraction <= 0.3, "preparation.initial_volume_fraction", q.initial_volume_fraction, "0 < phi_0 <= 0.3")?;
-        check(q.compression_rate > 0.0 && q.compression_rate <= 1.0, "preparation.compression_rate", q.compression_rate, "0 < rate <= 1 (in units of sqrt(p/rho)/d)")?;
-        check(q.pressure_tolerance > 0.0 && q.pressure_tolerance < 1.0, "preparation.pressure_tolerance", q.pressure_tolerance, "0 < tolerance < 1")?;
-        check(q.kinetic_tolerance > 0.0, "preparation.kinetic_tolerance", q.kinetic_tolerance, "a positive number")?;
-        check(q.max_time > 0.0, "preparation.max_time", q.max_time, "a positive number (in inertial times)")?;
+        check(
+            q.initial_volume_fraction > 0.0 && q.initial_volume_fraction <= 0.25,
+            "preparation.initial_volume_fraction",
+            q.initial_volume_fraction,
+            "0 < phi_0 <= 0.25 (random sequential placement jams above)",
+        )?;
+        check(
+            q.compression_rate > 0.0 && q.compression_rate <= 1.0,
+            "preparation.compression_rate",
+            q.compression_rate,
+            "0 < rate <= 1 (in units of sqrt(p/rho)/d)",
+        )?;
+        check(
+            q.pressure_tolerance > 0.0 && q.pressure_tolerance < 1.0,
+            "preparation.pressure_tolerance",
+            q.pressure_tolerance,
+            "0 < tolerance < 1",
+        )?;
+        check(
+            q.kinetic_tolerance > 0.0,
+            "preparation.kinetic_tolerance",
+            q.kinetic_tolerance,
+            "a positive number",
+        )?;
+        check(
+            q.max_time > 0.0,
+            "preparation.max_time",
+            q.max_time,
+            "a positive number (in inertial times)",
+        )?;
         let r = &self.run;
-        check(r.strain > 0.0 && r.strain.is_finite(), "run.strain", r.strain, "a positive number")?;
-        check(r.threads <= 4096, "run.threads", r.threads, "0 (all cores) or a thread count")?;
-        check(r.dt >= 0.0 && r.dt.is_finite(), "run.dt", r.dt, "0 (automatic: t_c / steps_per_collision) or a positive time step")?;
-        check(r.steps_per_collision >= 5.0, "run.steps_per_collision", r.steps_per_collision, ">= 5")?;
+        check(
+            r.strain > 0.0 && r.strain.is_finite(),
+            "run.strain",
+            r.strain,
+            "a positive number",
+        )?;
+        check(
+            r.threads <= 4096,
+            "run.threads",
+            r.threads,
+            "0 (all cores) or a thread count",
+        )?;
+        check(
+            r.dt >= 0.0 && r.dt.is_finite(),
+            "run.dt",
+            r.dt,
+            "0 (automatic: t_c / steps_per_collision) or a positive time step",
+        )?;
+        check(
+            r.steps_per_collision >= 5.0,
+            "run.steps_per_collision",
+            r.steps_per_collision,
+            ">= 5",
+        )?;
         let d = self.derived();
         if r.dt > 0.0 {
-            check(r.dt <= d.collision_time / 5.0, "run.dt", r.dt, &format!("<= t_c / 5 = {:.4} (t_c = {:.4} is the collision time of the lightest pair)", d.collision_time / 5.0, d.collision_time))?;
+            check(
+                r.dt <= d.collision_time / 5.0,
+                "run.dt",
+                r.dt,
+                &format!(
+                    "<= t_c / 5 = {:.4} (t_c = {:.4} is the collision time of the lightest pair)",
+                    d.collision_time / 5.0,
+                    d.collision_time
+                ),
+            )?;
         }
         let o = &self.output;
-        check(o.sample_strain > 0.0, "output.sample_strain", o.sample_strain, "a positive strain interval")?;
-        check(o.average_from >= 0.0 && o.average_from < 1.0, "output.average_from", o.average_from, "0 <= fraction < 1 of the run")?;
+        check(
+            o.sample_strain > 0.0,
+            "output.sample_strain",
+            o.sample_strain,
+            "a positive strain interval",
+        )?;
+        check(
+            o.average_from >= 0.0 && o.average_from < 1.0,
+            "output.average_from",
+            o.average_from,
+            "0 <= fraction < 1 of the run",
+        )?;
         if s.inertial_number == 0.0 {
             return Err(ConfigError::OutOfRange {
                 key: "shear.inertial_number".into(),

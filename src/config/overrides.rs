@@ -8,23 +8,33 @@ use crate::error::ConfigError;
 /// TOML value or else as a string) and validate.
 pub fn resolve(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
     // Parse the file on its own first, so errors point at its lines.
-    let _: Config = toml::from_str(text).map_err(|e| ConfigError::Parse { message: e.to_string() })?;
-    let mut table: toml::Table =
-        toml::from_str(text).map_err(|e| ConfigError::Parse { message: e.to_string() })?;
+    let _: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        message: e.to_string(),
+    })?;
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        message: e.to_string(),
+    })?;
     for set in sets {
         apply(&mut table, set)?;
     }
-    let config: Config = table.try_into().map_err(|e: toml::de::Error| ConfigError::Override {
-        arg: sets.join(" "),
-        message: e.message().to_string(),
-    })?;
+    let config: Config = table
+        .try_into()
+        .map_err(|e: toml::de::Error| ConfigError::Override {
+            arg: sets.join(" "),
+            message: e.message().to_string(),
+        })?;
     config.validate()?;
     Ok(config)
 }
 
 fn apply(table: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
-    let bad = |message: &str| ConfigError::Override { arg: set.to_string(), message: message.to_string() };
-    let (key, value) = set.split_once('=').ok_or_else(|| bad("expected KEY=VALUE, e.g. contact.friction=0.2"))?;
+    let bad = |message: &str| ConfigError::Override {
+        arg: set.to_string(),
+        message: message.to_string(),
+    };
+    let (key, value) = set
+        .split_once('=')
+        .ok_or_else(|| bad("expected KEY=VALUE, e.g. contact.friction=0.2"))?;
     let path: Vec<&str> = key.trim().split('.').collect();
     if path.len() != 2 || path.iter().any(|p| p.is_empty()) {
         return Err(bad("KEY must be section.key, e.g. particles.count"));
@@ -37,7 +47,9 @@ fn apply(table: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
     let section = table
         .entry(path[0].to_string())
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let section = section.as_table_mut().ok_or_else(|| bad("this section is not a table in the file"))?;
+    let section = section
+        .as_table_mut()
+        .ok_or_else(|| bad("this section is not a table in the file"))?;
     section.insert(path[1].to_string(), parsed);
     Ok(())
 }
@@ -48,21 +60,28 @@ mod tests {
 
     #[test]
     fn overrides_replace_file_values() {
-        let c = resolve("[contact]\nfriction = 0.1\n", &["contact.friction=0.7".into(), "particles.count=50".into()])
-            .unwrap();
+        let c = resolve(
+            "[contact]\nfriction = 0.1\n",
+            &["contact.friction=0.7".into(), "particles.count=50".into()],
+        )
+        .unwrap();
         assert_eq!(c.contact.friction, 0.7);
         assert_eq!(c.particles.count, 50);
     }
 
     #[test]
     fn unknown_override_key_is_named() {
-        let e = resolve("", &["contact.fricton=0.7".into()]).unwrap_err().to_string();
+        let e = resolve("", &["contact.fricton=0.7".into()])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("fricton"), "{e}");
     }
 
     #[test]
     fn malformed_override_is_refused() {
-        let e = resolve("", &["contact.friction".into()]).unwrap_err().to_string();
+        let e = resolve("", &["contact.friction".into()])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("KEY=VALUE"), "{e}");
         let e = resolve("", &["friction=1".into()]).unwrap_err().to_string();
         assert!(e.contains("section.key"), "{e}");
@@ -70,7 +89,9 @@ mod tests {
 
     #[test]
     fn wrong_type_in_file_points_at_line() {
-        let e = resolve("[particles]\n\ncount = \"many\"\n", &[]).unwrap_err().to_string();
+        let e = resolve("[particles]\n\ncount = \"many\"\n", &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 3"), "{e}");
     }
 }

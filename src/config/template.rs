@@ -5,32 +5,112 @@ use super::Config;
 /// `(section, key, comment)` for every configuration value.
 pub const DOCS: &[(&str, &str, &str)] = &[
     ("particles", "count", "number of spherocylinders"),
-    ("particles", "aspect_ratio", "alpha = l / d, total length over diameter; 1 is a sphere"),
-    ("particles", "polydispersity", "standard deviation of the size scale factor (uniform distribution, mean 1)"),
+    (
+        "particles",
+        "aspect_ratio",
+        "alpha = l / d, total length over diameter; 1 is a sphere",
+    ),
+    (
+        "particles",
+        "polydispersity",
+        "standard deviation of the size scale factor (uniform distribution, mean 1)",
+    ),
     ("particles", "diameter", "mean diameter d (the length unit)"),
     ("particles", "density", "grain density rho (the mass unit)"),
-    ("contact", "stiffness", "normal and tangential spring stiffness k (sets the time unit)"),
-    ("contact", "restitution", "coefficient of restitution e of a head-on binary collision, 0 < e <= 1"),
-    ("contact", "friction", "interparticle (Coulomb) friction coefficient mu_p"),
-    ("contact", "clip_tensile", "clip a tensile normal force to zero (the paper does not)"),
-    ("shear", "inertial_number", "imposed I = gamma_dot d / sqrt(p_y / rho)"),
-    ("shear", "pressure", "imposed normal stress p_y = -sigma_yy, in units of k/d"),
-    ("shear", "barostat_gain", "g in d ln(L_y)/dt = g (p_yy - p_y) d / (k t_c)"),
+    (
+        "contact",
+        "stiffness",
+        "normal and tangential spring stiffness k (sets the time unit)",
+    ),
+    (
+        "contact",
+        "restitution",
+        "coefficient of restitution e of a head-on binary collision, 0 < e <= 1",
+    ),
+    (
+        "contact",
+        "friction",
+        "interparticle (Coulomb) friction coefficient mu_p",
+    ),
+    (
+        "contact",
+        "clip_tensile",
+        "clip a tensile normal force to zero (the paper does not)",
+    ),
+    (
+        "shear",
+        "inertial_number",
+        "imposed I = gamma_dot d / sqrt(p_y / rho)",
+    ),
+    (
+        "shear",
+        "pressure",
+        "imposed normal stress p_y = -sigma_yy, in units of k/d",
+    ),
+    (
+        "shear",
+        "barostat_gain",
+        "g in d ln(L_y)/dt = g (p_yy - p_y) d / (k t_c)",
+    ),
     ("box", "lx_over_ly", "initial L_x / L_y of the box"),
     ("box", "lz_over_ly", "initial L_z / L_y of the box"),
-    ("neighbour", "skin", "Verlet skin added to the contact distance, in units of d"),
-    ("preparation", "initial_volume_fraction", "volume fraction of the random dilute placement"),
-    ("preparation", "compression_rate", "compression rate of the dilute gas, in units of sqrt(p_y/rho)/d"),
-    ("preparation", "pressure_tolerance", "relative pressure error at which the compressed packing counts as stable"),
-    ("preparation", "kinetic_tolerance", "kinetic energy per particle, in units of p_y d^3, below which it counts as stable"),
-    ("preparation", "max_time", "longest compression, in inertial times d sqrt(rho/p_y)"),
+    (
+        "neighbour",
+        "skin",
+        "Verlet skin added to the contact distance, in units of d",
+    ),
+    (
+        "preparation",
+        "initial_volume_fraction",
+        "volume fraction of the random dilute placement",
+    ),
+    (
+        "preparation",
+        "compression_rate",
+        "compression rate of the dilute gas, in units of sqrt(p_y/rho)/d",
+    ),
+    (
+        "preparation",
+        "pressure_tolerance",
+        "relative pressure error at which the compressed packing counts as stable",
+    ),
+    (
+        "preparation",
+        "kinetic_tolerance",
+        "kinetic energy per particle, in units of p_y d^3, below which it counts as stable",
+    ),
+    (
+        "preparation",
+        "max_time",
+        "longest compression, in inertial times d sqrt(rho/p_y)",
+    ),
     ("run", "strain", "total shear strain gamma_dot t of the run"),
     ("run", "seed", "random seed of the preparation"),
-    ("run", "threads", "worker threads, 0 = all cores (results do not depend on it)"),
-    ("run", "dt", "time step; 0 = automatic, t_c / steps_per_collision"),
-    ("run", "steps_per_collision", "time steps per binary collision time t_c of the lightest pair"),
-    ("output", "sample_strain", "strain between two rows of timeseries.csv (each row averages over its interval)"),
-    ("output", "average_from", "fraction of the run after which summary.json averages"),
+    (
+        "run",
+        "threads",
+        "worker threads, 0 = all cores (results do not depend on it)",
+    ),
+    (
+        "run",
+        "dt",
+        "time step; 0 = automatic, t_c / steps_per_collision",
+    ),
+    (
+        "run",
+        "steps_per_collision",
+        "time steps per binary collision time t_c of the lightest pair",
+    ),
+    (
+        "output",
+        "sample_strain",
+        "strain between two rows of timeseries.csv (each row averages over its interval)",
+    ),
+    (
+        "output",
+        "average_from",
+        "fraction of the run after which summary.json averages",
+    ),
 ];
 
 /// The full default configuration, each value with its comment.

@@ -63,13 +63,14 @@ pub fn compute_forces<L: ContactLaw>(
     partial.resize(nchunks, ContactSums::default());
     {
         let p = &*particles;
-        list.pairs.par_chunks_mut(PAIR_CHUNK).zip(partial.par_iter_mut()).for_each(
-            |(pairs, sums)| {
+        list.pairs
+            .par_chunks_mut(PAIR_CHUNK)
+            .zip(partial.par_iter_mut())
+            .for_each(|(pairs, sums)| {
                 for pair in pairs {
                     evaluate_pair(law, p, domain, dt, pair, sums);
                 }
-            },
-        );
+            });
     }
     let mut total = ContactSums::default();
     for s in partial.iter() {
@@ -77,7 +78,10 @@ pub fn compute_forces<L: ContactLaw>(
     }
 
     let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
-    (particles.force.par_iter_mut(), particles.torque.par_iter_mut())
+    (
+        particles.force.par_iter_mut(),
+        particles.torque.par_iter_mut(),
+    )
         .into_par_iter()
         .enumerate()
         .with_min_len(256)
@@ -112,7 +116,12 @@ fn predicted_velocity(p: &Particles, i: usize, h: f64) -> DVec3 {
 /// Angular velocity predicted like [`predicted_velocity`], from `L + T dt/2`.
 #[inline]
 fn predicted_omega(p: &Particles, i: usize, h: f64) -> DVec3 {
-    omega_from(p.ang_mom[i] + p.torque[i] * h, p.axis[i], p.inertia_par[i], p.inertia_perp[i])
+    omega_from(
+        p.ang_mom[i] + p.torque[i] * h,
+        p.axis[i],
+        p.inertia_par[i],
+        p.inertia_perp[i],
+    )
 }
 
 #[inline]
@@ -157,7 +166,8 @@ fn evaluate_pair<L: ContactLaw>(
     let arm_j = arm_i + dr;
     let h = 0.5 * dt;
     let vi = predicted_velocity(p, i, h) + predicted_omega(p, i, h).cross(arm_i);
-    let vj = domain.image_velocity(predicted_velocity(p, j, h), ny) + predicted_omega(p, j, h).cross(arm_j);
+    let vj = domain.image_velocity(predicted_velocity(p, j, h), ny)
+        + predicted_omega(p, j, h).cross(arm_j);
     let step_vi = p.vel[i] + p.omega[i].cross(arm_i);
     let step_vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
     let (mi, mj) = (p.mass[i], p.mass[j]);

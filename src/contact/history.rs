@@ -39,17 +39,29 @@ mod tests {
 
     #[test]
     fn springs_follow_their_keys() {
-        let mut old = vec![Pair::new(0, 1, 0, 1), Pair::new(0, 3, 0, 3), Pair::new(2, 3, 2, 3)];
+        let mut old = vec![
+            Pair::new(0, 1, 0, 1),
+            Pair::new(0, 3, 0, 3),
+            Pair::new(2, 3, 2, 3),
+        ];
         old[1].spring = DVec3::X;
         old[1].flags = 1;
         old[2].spring = DVec3::Y;
         old[2].flags = 1;
         // New list: indices changed (re-sorted), pair (0,1) gone, (1,2) new.
-        let mut new = vec![Pair::new(5, 7, 0, 3), Pair::new(6, 9, 1, 2), Pair::new(8, 7, 2, 3)];
+        let mut new = vec![
+            Pair::new(5, 7, 0, 3),
+            Pair::new(6, 9, 1, 2),
+            Pair::new(8, 7, 2, 3),
+        ];
         new.sort_by_key(|p| p.key);
         let lost = transfer(&old, &mut new);
         assert_eq!(lost, 0);
-        let by_key = |a, b| new.iter().find(|p| p.key == super::super::pair::pair_key(a, b)).unwrap();
+        let by_key = |a, b| {
+            new.iter()
+                .find(|p| p.key == super::super::pair::pair_key(a, b))
+                .unwrap()
+        };
         assert_eq!(by_key(0, 3).spring, DVec3::X);
         assert_eq!(by_key(2, 3).spring, DVec3::Y);
         assert_eq!(by_key(1, 2).spring, DVec3::ZERO);

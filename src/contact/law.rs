@@ -137,7 +137,14 @@ fn damping_window(overlap: f64, vn: f64, new_contact: bool, prepaid: f64, dt: f6
         1.0
     };
     let weight = (natural - prepaid).max(0.0);
-    (weight, if new_contact { 0.0 } else { (natural - 1.0).max(0.0) })
+    (
+        weight,
+        if new_contact {
+            0.0
+        } else {
+            (natural - 1.0).max(0.0)
+        },
+    )
 }
 
 impl ContactLaw for LinearSpringDashpot {
@@ -167,7 +174,11 @@ impl ContactLaw for LinearSpringDashpot {
         let cap = self.friction * fn_mag.abs();
         let trial2 = xi.length_squared();
         let (sliding, sliding_power) = if trial2 > cap * cap {
-            let scale = if trial2 > 0.0 { cap / trial2.sqrt() } else { 0.0 };
+            let scale = if trial2 > 0.0 {
+                cap / trial2.sqrt()
+            } else {
+                0.0
+            };
             xi *= scale;
             // Work of the (midpoint) spring force on the slip, minus the
             // change of the spring energy: mu |F_n| |v_t| in steady sliding.
@@ -205,7 +216,11 @@ mod tests {
     fn damping_for_restitution_one_is_zero() {
         assert_eq!(damping_per_sqrt_mass(1.0, 1.0), 0.0);
         let l = LinearSpringDashpot::new(1.0, 1.0, 0.0, false);
-        assert_relative_eq!(l.collision_time(0.5), PI * 0.5f64.sqrt(), max_relative = 1e-14);
+        assert_relative_eq!(
+            l.collision_time(0.5),
+            PI * 0.5f64.sqrt(),
+            max_relative = 1e-14
+        );
     }
 
     #[test]
@@ -229,7 +244,10 @@ mod tests {
 
     #[test]
     fn clipping_removes_tensile_force() {
-        let l = LinearSpringDashpot { clip_tensile: true, ..law(0.3) };
+        let l = LinearSpringDashpot {
+            clip_tensile: true,
+            ..law(0.3)
+        };
         let mut xi = DVec3::ZERO;
         let c = ContactInput {
             overlap: 1e-4,

@@ -34,7 +34,12 @@ pub struct Pair {
 impl Pair {
     pub fn new(i: u32, j: u32, id_i: u32, id_j: u32) -> Self {
         debug_assert!(id_i < id_j);
-        Self { i, j, key: pair_key(id_i, id_j), ..Default::default() }
+        Self {
+            i,
+            j,
+            key: pair_key(id_i, id_j),
+            ..Default::default()
+        }
     }
 
     #[inline]

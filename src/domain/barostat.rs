@@ -10,7 +10,7 @@
 //! `g` the dimensionless gain, `d` the mean diameter, `k` the contact
 //! stiffness and `t_c` the binary collision time. `k/d` is the stiffness
 //! scale of the contact network, so the elastic response of a dense packing
-//! relaxes in about `t_c / (g K/(k/d))` (tens of `t_c` for `g = 0.1`) and the
+//! relaxes in about `t_c / (g K/(k/d))` (a few `t_c` for `g = 1`, the default) and the
 //! loop cannot ring with the contact dynamics. Positions are rescaled
 //! affinely about `y = 0` (and about the box origin in `x`, `z`).
 //! Because the rate is proportional to `p - p_target`, a stationary `L_y`
@@ -71,9 +71,15 @@ mod tests {
         assert!(b.strain_rate(2e-3) > 0.0);
         assert!(b.strain_rate(0.5e-3) < 0.0);
         assert_eq!(b.strain_rate(1e-3), 0.0);
-        let off = Barostat { mode: BarostatMode::Off, ..b };
+        let off = Barostat {
+            mode: BarostatMode::Off,
+            ..b
+        };
         assert_eq!(off.strain_rate(5.0), 0.0);
-        let fast = Barostat { fast_compression: Some(0.01), ..b };
+        let fast = Barostat {
+            fast_compression: Some(0.01),
+            ..b
+        };
         assert_eq!(fast.strain_rate(0.0), -0.01);
         assert_eq!(fast.strain_rate(2e-3), b.strain_rate(2e-3));
     }

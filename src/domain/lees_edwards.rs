@@ -23,7 +23,13 @@ pub struct LeesEdwardsBox {
 
 impl LeesEdwardsBox {
     pub fn new(lx: f64, ly: f64, lz: f64, shear_rate: f64) -> Self {
-        Self { lx, ly, lz, offset: 0.0, shear_rate }
+        Self {
+            lx,
+            ly,
+            lz,
+            offset: 0.0,
+            shear_rate,
+        }
     }
 
     pub fn volume(&self) -> f64 {

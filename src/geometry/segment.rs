@@ -42,10 +42,16 @@ pub fn closest_points(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> Close
     let d = e1.dot(r);
     let e = e2.dot(r);
     if h1 == 0.0 {
-        return ClosestPoints { s: 0.0, t: clamp(e, h2) };
+        return ClosestPoints {
+            s: 0.0,
+            t: clamp(e, h2),
+        };
     }
     if h2 == 0.0 {
-        return ClosestPoints { s: clamp(-d, h1), t: 0.0 };
+        return ClosestPoints {
+            s: clamp(-d, h1),
+            t: 0.0,
+        };
     }
     let denom = 1.0 - b * b;
     if denom < PARALLEL_EPS {
@@ -59,14 +65,23 @@ pub fn closest_points(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> Close
         } else {
             -h1
         };
-        return ClosestPoints { s, t: clamp(e + b * s, h2) };
+        return ClosestPoints {
+            s,
+            t: clamp(e + b * s, h2),
+        };
     }
     let s = clamp((b * e - d) / denom, h1);
     let t = e + b * s;
     if t < -h2 {
-        ClosestPoints { s: clamp(-h2 * b - d, h1), t: -h2 }
+        ClosestPoints {
+            s: clamp(-h2 * b - d, h1),
+            t: -h2,
+        }
     } else if t > h2 {
-        ClosestPoints { s: clamp(h2 * b - d, h1), t: h2 }
+        ClosestPoints {
+            s: clamp(h2 * b - d, h1),
+            t: h2,
+        }
     } else {
         ClosestPoints { s, t }
     }
@@ -86,7 +101,9 @@ mod tests {
     use proptest::prelude::*;
 
     fn dist(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> f64 {
-        closest_points(r, e1, h1, e2, h2).separation(r, e1, e2).length()
+        closest_points(r, e1, h1, e2, h2)
+            .separation(r, e1, e2)
+            .length()
     }
 
     /// Minimum over a fine grid, refined around the best cell: an upper
@@ -168,7 +185,10 @@ mod tests {
         // L shape: both at ends.
         let r = DVec3::new(2.0, -2.0, 0.0);
         let c = closest_points(r, DVec3::X, 1.0, DVec3::Y, 1.0);
-        assert!((c.s + 1.0).abs() < 1e-15 && (c.t + 1.0).abs() < 1e-15, "{c:?}");
+        assert!(
+            (c.s + 1.0).abs() < 1e-15 && (c.t + 1.0).abs() < 1e-15,
+            "{c:?}"
+        );
     }
 
     fn unit() -> impl Strategy<Value = DVec3> {

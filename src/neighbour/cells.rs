@@ -53,7 +53,8 @@ impl CellGrid {
     #[inline]
     fn coords(&self, p: DVec3, domain: &LeesEdwardsBox) -> [usize; 3] {
         let y = p.y + 0.5 * domain.ly;
-        let c = |v: f64, d: usize| ((v / self.width[d]).floor().max(0.0) as usize).min(self.n[d] - 1);
+        let c =
+            |v: f64, d: usize| ((v / self.width[d]).floor().max(0.0) as usize).min(self.n[d] - 1);
         [c(p.x, 0), c(y, 1), c(p.z, 2)]
     }
 
@@ -74,8 +75,11 @@ impl CellGrid {
     ) {
         let [_, cy, cz] = self.coords(p, domain);
         let ny = self.n[1] as isize;
-        let (rows, all_y): (&[isize], bool) =
-            if self.n[1] >= 3 { (&[-1, 0, 1], false) } else { (&[0, 1][..self.n[1]], true) };
+        let (rows, all_y): (&[isize], bool) = if self.n[1] >= 3 {
+            (&[-1, 0, 1], false)
+        } else {
+            (&[0, 1][..self.n[1]], true)
+        };
         for &dy in rows {
             let (row, w) = if all_y {
                 (dy, 0.0)
@@ -108,7 +112,11 @@ impl CellGrid {
                     cols[k] = (lo + k as isize).rem_euclid(nx) as usize;
                 }
             }
-            let zs: &[isize] = if self.n[2] >= 3 { &[-1, 0, 1] } else { &[0, 1][..self.n[2]] };
+            let zs: &[isize] = if self.n[2] >= 3 {
+                &[-1, 0, 1]
+            } else {
+                &[0, 1][..self.n[2]]
+            };
             for &dz in zs {
                 let z = if self.n[2] >= 3 {
                     (cz as isize + dz).rem_euclid(self.n[2] as isize) as usize
@@ -136,7 +144,12 @@ mod tests {
     #[test]
     fn candidates_cover_all_close_pairs_exactly_once() {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
-        for (lx, ly, lz) in [(10.0, 9.0, 8.0), (5.0, 5.0, 5.0), (7.0, 3.1, 12.0), (3.2, 3.3, 3.4)] {
+        for (lx, ly, lz) in [
+            (10.0, 9.0, 8.0),
+            (5.0, 5.0, 5.0),
+            (7.0, 3.1, 12.0),
+            (3.2, 3.3, 3.4),
+        ] {
             for &offset in &[0.0, 1.3, 4.9] {
                 let mut b = LeesEdwardsBox::new(lx, ly, lz, 0.01);
                 b.offset = offset % lx;

@@ -60,12 +60,19 @@ pub enum NeighbourError {
          {r_list:.4} (2 * particle length + skin): the minimum image would not be unique; \
          use more particles or a box closer to cubic"
     )]
-    BoxTooSmall { axis: char, length: f64, r_list: f64 },
+    BoxTooSmall {
+        axis: char,
+        length: f64,
+        r_list: f64,
+    },
 }
 
 impl NeighbourList {
     pub fn new(skin: f64) -> Self {
-        Self { skin, ..Default::default() }
+        Self {
+            skin,
+            ..Default::default()
+        }
     }
 
     /// Does any listed contact risk being missed at the current state?
@@ -84,7 +91,9 @@ impl NeighbourList {
             .map(|(u, e, e0, h)| u.length() + h * (*e - *e0).length())
             .reduce(|| 0.0, f64::max);
         let l = domain.lengths().to_array();
-        let strain: f64 = (0..3).map(|d| (l[d] / self.lengths_ref[d]).ln().abs()).sum();
+        let strain: f64 = (0..3)
+            .map(|d| (l[d] / self.lengths_ref[d]).ln().abs())
+            .sum();
         let shear = domain.shear_rate.abs() * self.time_since_build;
         2.0 * max_move + (shear + strain) * self.r_list >= self.skin
     }
@@ -99,7 +108,11 @@ impl NeighbourList {
         self.r_list = particles.max_contact_distance() + self.skin;
         for (axis, length) in [('x', domain.lx), ('y', domain.ly), ('z', domain.lz)] {
             if length <= 2.0 * self.r_list {
-                return Err(NeighbourError::BoxTooSmall { axis, length, r_list: self.r_list });
+                return Err(NeighbourError::BoxTooSmall {
+                    axis,
+                    length,
+                    r_list: self.r_list,
+                });
             }
         }
         self.grid.build(&particles.pos, domain, self.r_list);
@@ -107,13 +120,16 @@ impl NeighbourList {
         // Pass 1: count the partners with a larger identity.
         self.counts.resize(n, 0);
         let (grid, skin, r_list) = (&self.grid, self.skin, self.r_list);
-        self.counts.par_chunks_mut(CHUNK).enumerate().for_each(|(c, counts)| {
-            for (k, count) in counts.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                *count = 0;
-                for_each_partner(grid, particles, domain, skin, r_list, i, |_| *count += 1);
-            }
-        });
+        self.counts
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, counts)| {
+                for (k, count) in counts.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    *count = 0;
+                    for_each_partner(grid, particles, domain, skin, r_list, i, |_| *count += 1);
+                }
+            });
         // Pass 2: fill each particle's slice of the new list.
         let total: usize = self.counts.iter().map(|&c| c as usize).sum();
         let mut new = std::mem::take(&mut self.scratch);

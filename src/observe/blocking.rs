@@ -24,7 +24,10 @@ pub fn mean_and_error(x: &[f64]) -> (f64, f64) {
     let mut blocks: Vec<f64> = x.to_vec();
     let mut best = naive_error(&blocks, m);
     while blocks.len() / 2 >= MIN_BLOCKS {
-        blocks = blocks.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
+        blocks = blocks
+            .chunks_exact(2)
+            .map(|c| 0.5 * (c[0] + c[1]))
+            .collect();
         best = best.max(naive_error(&blocks, mean(&blocks)));
     }
     (m, best)
@@ -59,7 +62,10 @@ mod tests {
             .collect();
         let (_, err) = mean_and_error(&series);
         let expect = ((1.0 / (1.0 - a * a)) / n as f64 * (1.0 + a) / (1.0 - a)).sqrt();
-        assert!((err / expect - 1.0).abs() < 0.25, "err {err} expected {expect}");
+        assert!(
+            (err / expect - 1.0).abs() < 0.25,
+            "err {err} expected {expect}"
+        );
         // The naive error would be too small by sqrt((1+a)/(1-a)) ~ 4.4.
         let naive = naive_error(&series, mean(&series));
         assert!(err > 3.0 * naive);

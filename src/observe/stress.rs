@@ -18,22 +18,29 @@ const CHUNK: usize = 1024;
 /// `sum_i m_i v*_a v*_b` and the translational and rotational kinetic
 /// energies (translational relative to the mean flow), summed in fixed
 /// chunks so the result does not depend on the thread count.
-pub fn kinetic_tensor(p: &Particles, domain: &LeesEdwardsBox, partial: &mut Vec<(Tensor, f64)>) -> (Tensor, f64) {
+pub fn kinetic_tensor(
+    p: &Particles,
+    domain: &LeesEdwardsBox,
+    partial: &mut Vec<(Tensor, f64)>,
+) -> (Tensor, f64) {
     let n = p.len();
     partial.clear();
     partial.resize(n.div_ceil(CHUNK), ([[0.0; 3]; 3], 0.0));
-    partial.par_iter_mut().enumerate().for_each(|(c, (t, erot))| {
-        for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-            let v = (p.vel[i] - domain.streaming_velocity(p.pos[i])).to_array();
-            let m = p.mass[i];
-            for a in 0..3 {
-                for b in 0..3 {
-                    t[a][b] += m * v[a] * v[b];
+    partial
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(c, (t, erot))| {
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                let v = (p.vel[i] - domain.streaming_velocity(p.pos[i])).to_array();
+                let m = p.mass[i];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        t[a][b] += m * v[a] * v[b];
+                    }
                 }
+                *erot += p.rotational_energy(i);
             }
-            *erot += p.rotational_energy(i);
-        }
-    });
+        });
     let mut total = [[0.0; 3]; 3];
     let mut erot = 0.0;
     for (t, e) in partial.iter() {

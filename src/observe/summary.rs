@@ -9,7 +9,10 @@ use serde_json::{json, Map, Value};
 /// `{column: {"mean": .., "stderr": ..}}` over the rows with `strain >= from`.
 pub fn averages(rows: &[Row], from_strain: f64) -> Map<String, Value> {
     let strain_col = COLUMNS.iter().position(|c| *c == "strain").unwrap();
-    let window: Vec<&Row> = rows.iter().filter(|r| r[strain_col] >= from_strain).collect();
+    let window: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r[strain_col] >= from_strain)
+        .collect();
     let mut out = Map::new();
     for (k, name) in COLUMNS.iter().enumerate() {
         if CLOCK_COLUMNS.contains(name) {
@@ -17,7 +20,10 @@ pub fn averages(rows: &[Row], from_strain: f64) -> Map<String, Value> {
         }
         let x: Vec<f64> = window.iter().map(|r| r[k]).collect();
         let (mean, err) = mean_and_error(&x);
-        out.insert(name.to_string(), json!({ "mean": finite(mean), "stderr": finite(err) }));
+        out.insert(
+            name.to_string(),
+            json!({ "mean": finite(mean), "stderr": finite(err) }),
+        );
     }
     out
 }

@@ -93,7 +93,11 @@ impl Sampler {
             sim.rotational_energy,
             self.p_coll / k,
             self.p_slide / k,
-            if self.contacts > 0 { self.sliding as f64 / self.contacts as f64 } else { 0.0 },
+            if self.contacts > 0 {
+                self.sliding as f64 / self.contacts as f64
+            } else {
+                0.0
+            },
             s[0][0],
             s[1][1],
             s[2][2],

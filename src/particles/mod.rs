@@ -71,7 +71,12 @@ impl Particles {
     /// `w = L / I_perp + (1/I_par - 1/I_perp) (L.e) e`.
     #[inline]
     pub fn angular_velocity(&self, i: usize) -> DVec3 {
-        omega_from(self.ang_mom[i], self.axis[i], self.inertia_par[i], self.inertia_perp[i])
+        omega_from(
+            self.ang_mom[i],
+            self.axis[i],
+            self.inertia_par[i],
+            self.inertia_perp[i],
+        )
     }
 
     /// Recompute `axis` and `omega` of every particle.

@@ -34,7 +34,13 @@ impl Spherocylinder {
         let arm = 0.5 * lc + 0.375 * r;
         let inertia_perp =
             m_c * (lc * lc / 12.0 + 0.25 * r * r) + 2.0 * m_h * (83.0 / 320.0 * r * r + arm * arm);
-        Self { radius: r, half_length: 0.5 * lc, mass: m_c + 2.0 * m_h, inertia_par, inertia_perp }
+        Self {
+            radius: r,
+            half_length: 0.5 * lc,
+            mass: m_c + 2.0 * m_h,
+            inertia_par,
+            inertia_perp,
+        }
     }
 
     /// Volume `pi d^3 (3 alpha - 1) / 12`.

@@ -101,7 +101,12 @@ impl Simulation {
         let dt = self.dt;
         let mut lap = Lap::start();
         integrate::kick(&mut self.particles, 0.5 * dt);
-        integrate::drift(&mut self.particles, &mut self.neighbours.displacement, &self.domain, dt);
+        integrate::drift(
+            &mut self.particles,
+            &mut self.neighbours.displacement,
+            &self.domain,
+            dt,
+        );
         lap.lap(&mut self.timers.integration);
 
         self.domain.advance_offset(dt);
@@ -198,7 +203,12 @@ impl Simulation {
 
     /// Total linear momentum (lab frame).
     pub fn momentum(&self) -> glam::DVec3 {
-        self.particles.vel.iter().zip(&self.particles.mass).map(|(v, m)| *v * *m).sum()
+        self.particles
+            .vel
+            .iter()
+            .zip(&self.particles.mass)
+            .map(|(v, m)| *v * *m)
+            .sum()
     }
 
     /// Check that positions and velocities are finite and overlaps moderate.
@@ -214,7 +224,11 @@ impl Simulation {
             } else {
                 continue;
             };
-            return Err(SimError::NonFinite { step: self.step, particle: i, what });
+            return Err(SimError::NonFinite {
+                step: self.step,
+                particle: i,
+                what,
+            });
         }
         if self.contacts.max_overlap > max_overlap {
             return Err(SimError::Overlap {

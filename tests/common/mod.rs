@@ -8,11 +8,21 @@ use rodflow::particles::{Particles, Spherocylinder};
 use rodflow::Simulation;
 
 pub fn no_barostat() -> Barostat {
-    Barostat { mode: BarostatMode::Off, target: 1.0, gain: 0.0, rate_scale: 0.0, fast_compression: None }
+    Barostat {
+        mode: BarostatMode::Off,
+        target: 1.0,
+        gain: 0.0,
+        rate_scale: 0.0,
+        fast_compression: None,
+    }
 }
 
 /// A simulation of the given particles in a large periodic box without shear.
-pub fn free_simulation(particles: Particles, law: LinearSpringDashpot, steps_per_collision: f64) -> Simulation {
+pub fn free_simulation(
+    particles: Particles,
+    law: LinearSpringDashpot,
+    steps_per_collision: f64,
+) -> Simulation {
     let m = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
     let dt = law.collision_time(0.5 * m) / steps_per_collision;
     let domain = LeesEdwardsBox::new(30.0, 30.0, 30.0, 0.0);
@@ -42,5 +52,7 @@ pub fn total_energy(sim: &Simulation) -> f64 {
 /// Total angular momentum about the origin, lab frame (no periodic images involved).
 pub fn angular_momentum(sim: &Simulation) -> DVec3 {
     let p = &sim.particles;
-    (0..p.len()).map(|i| p.ang_mom[i] + p.pos[i].cross(p.vel[i] * p.mass[i])).sum()
+    (0..p.len())
+        .map(|i| p.ang_mom[i] + p.pos[i].cross(p.vel[i] * p.mass[i]))
+        .sum()
 }
