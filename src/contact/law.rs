@@ -269,7 +269,7 @@ mod tests {
         let l = law(10.0);
         let mut xi = DVec3::new(0.3, 0.4, 0.0); // normal part along y
         let c = ContactInput {
-            overlap: 1e-2,
+            overlap: 1e-1,
             normal: DVec3::Y,
             velocity: DVec3::ZERO,
             step_velocity: DVec3::ZERO,

@@ -94,24 +94,17 @@ impl CellGrid {
                 }
             };
             // Columns: all of them when the rows are not resolved in y (the
-            // image shift is then ambiguous) or when there are fewer than 3.
-            let mut cols = [0usize; 3];
-            let ncols;
-            if all_y || self.n[0] < 3 {
-                ncols = self.n[0];
-                for (k, c) in cols.iter_mut().enumerate().take(ncols) {
-                    *c = k;
-                }
+            // image shift is then ambiguous) or when there are fewer than 3;
+            // otherwise the (at most 3) columns within r_cut of the shifted x.
+            let nx = self.n[0] as isize;
+            let (lo, count) = if all_y || self.n[0] < 3 {
+                (0, self.n[0])
             } else {
                 let xs = p.x - w * domain.offset;
                 let lo = ((xs - r_cut) / self.width[0]).floor() as isize;
                 let hi = ((xs + r_cut) / self.width[0]).floor() as isize;
-                let nx = self.n[0] as isize;
-                ncols = (hi - lo + 1) as usize;
-                for k in 0..ncols {
-                    cols[k] = (lo + k as isize).rem_euclid(nx) as usize;
-                }
-            }
+                (lo, (hi - lo + 1) as usize)
+            };
             let zs: &[isize] = if self.n[2] >= 3 {
                 &[-1, 0, 1]
             } else {
@@ -123,7 +116,8 @@ impl CellGrid {
                 } else {
                     dz as usize
                 };
-                for &x in &cols[..ncols] {
+                for k in 0..count {
+                    let x = (lo + k as isize).rem_euclid(nx) as usize;
                     let c = self.index([x, row as usize, z]);
                     for &j in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
                         f(j as usize);
