@@ -93,6 +93,28 @@ impl Particles {
         0.5 * self.ang_mom[i].dot(self.omega[i])
     }
 
+    /// Reorder the particles: the new particle `k` is the old `order[k]`.
+    pub fn permute(&mut self, order: &[usize]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            *v = order.iter().map(|&k| v[k]).collect();
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.pos, order);
+        apply(&mut self.vel, order);
+        apply(&mut self.orient, order);
+        apply(&mut self.ang_mom, order);
+        apply(&mut self.axis, order);
+        apply(&mut self.omega, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.half_length, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inertia_par, order);
+        apply(&mut self.inertia_perp, order);
+        apply(&mut self.volume, order);
+    }
+
     pub fn total_volume(&self) -> f64 {
         self.volume.iter().sum()
     }

@@ -138,6 +138,23 @@ impl Simulation {
         Ok(())
     }
 
+    /// Reorder the particles (e.g. along a space-filling curve): the new
+    /// particle `k` is the old `order[k]`. The pair list is rebuilt and the
+    /// contact history follows the particle identities.
+    pub fn reorder(&mut self, order: &[usize]) -> Result<(), SimError> {
+        let mut new_index = vec![0u32; order.len()];
+        for (k, &old) in order.iter().enumerate() {
+            new_index[old] = k as u32;
+        }
+        self.particles.permute(order);
+        for pair in &mut self.neighbours.pairs {
+            pair.i = new_index[pair.i as usize];
+            pair.j = new_index[pair.j as usize];
+        }
+        self.neighbours.build(&self.particles, &self.domain)?;
+        Ok(())
+    }
+
     /// Recompute the kinetic part of the stress after the state was edited.
     pub fn refresh_measurement(&mut self) {
         self.measure();
