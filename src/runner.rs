@@ -130,8 +130,8 @@ fn run_in_pool(
             monitor.shearing(&Progress {
                 strain: sim.strain,
                 target_strain: config.run.strain,
-                mu: row[7],
-                p_yy: row[6],
+                mu: row[column("mu")],
+                p_yy: row[column("p_yy")],
                 particle_steps_per_second: n * sim.step as f64 / elapsed.max(1e-9),
                 elapsed,
             });
@@ -179,6 +179,14 @@ fn run_in_pool(
         summary,
         simulation: sim,
     })
+}
+
+/// Index of a time-series column.
+fn column(name: &str) -> usize {
+    COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .expect("known column")
 }
 
 fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {

@@ -35,6 +35,19 @@ impl Terminal {
     }
 }
 
+/// One line of progress: strain, mu, p_yy, speed, time left.
+fn status(p: &Progress) -> String {
+    format!(
+        "strain {:.3}/{}: mu = {:.4}, p_yy = {:.4e}, {:.3e} particle-steps/s, {} left",
+        p.strain,
+        p.target_strain,
+        p.mu,
+        p.p_yy,
+        p.particle_steps_per_second,
+        hms(p.remaining())
+    )
+}
+
 fn hms(s: f64) -> String {
     if !s.is_finite() {
         return "?".into();
@@ -76,25 +89,9 @@ impl Monitor for Terminal {
                 b
             });
             bar.set_position((p.fraction() * 1000.0) as u64);
-            bar.set_message(format!(
-                "strain {:.2}/{} mu {:.3} p/p_y {:.3} {:.2e} particle-steps/s left {}",
-                p.strain,
-                p.target_strain,
-                p.mu,
-                p.p_yy,
-                p.particle_steps_per_second,
-                hms(p.remaining())
-            ));
+            bar.set_message(status(p));
         } else if self.due() {
-            eprintln!(
-                "strain {:.3}/{}: mu = {:.4}, p_yy = {:.4e}, {:.3e} particle-steps/s, {} left",
-                p.strain,
-                p.target_strain,
-                p.mu,
-                p.p_yy,
-                p.particle_steps_per_second,
-                hms(p.remaining())
-            );
+            eprintln!("{}", status(p));
         }
     }
 

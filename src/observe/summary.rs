@@ -8,7 +8,10 @@ use serde_json::{json, Map, Value};
 
 /// `{column: {"mean": .., "stderr": ..}}` over the rows with `strain >= from`.
 pub fn averages(rows: &[Row], from_strain: f64) -> Map<String, Value> {
-    let strain_col = COLUMNS.iter().position(|c| *c == "strain").unwrap();
+    let strain_col = COLUMNS
+        .iter()
+        .position(|c| *c == "strain")
+        .expect("strain column");
     let window: Vec<&Row> = rows
         .iter()
         .filter(|r| r[strain_col] >= from_strain)
