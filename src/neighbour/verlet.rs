@@ -9,8 +9,8 @@
 //! centres are within the list cutoff `r_list` apart by at most
 //! `gamma_dot t r_list` (this covers the change of the Lees-Edwards offset,
 //! since the offset is the mean flow across the boundary); the barostat's
-//! affine rescaling by at most `|ln(L/L^0)| r_list` per axis. The list is
-//! rebuilt when `2 max_i(...) + (gamma_dot t + sum |ln L/L^0|) r_list >= skin`.
+//! affine rescaling by at most `max(|L/L^0 - 1|, |ln(L/L^0)|) r_list` per axis. The list is
+//! rebuilt when `2 max_i(...) + (gamma_dot t + sum_axes max(|L/L^0 - 1|, |ln L/L^0|)) r_list >= skin`.
 
 use crate::contact::history;
 use crate::contact::pair::Pair;
@@ -91,8 +91,12 @@ impl NeighbourList {
             .map(|(u, e, e0, h)| u.length() + h * (*e - *e0).length())
             .reduce(|| 0.0, f64::max);
         let l = domain.lengths().to_array();
+        // Largest relative change of a distance under the affine rescaling.
         let strain: f64 = (0..3)
-            .map(|d| (l[d] / self.lengths_ref[d]).ln().abs())
+            .map(|d| {
+                let s = l[d] / self.lengths_ref[d];
+                (s - 1.0).abs().max(s.ln().abs())
+            })
             .sum();
         let shear = domain.shear_rate.abs() * self.time_since_build;
         2.0 * max_move + (shear + strain) * self.r_list >= self.skin

@@ -3,11 +3,13 @@
 //! One [`Simulation`] owns all state; [`Simulation::step`] advances it by
 //! `dt` through fixed stages:
 //!
-//! 1. **kick**: `v += F/m dt/2`, `L += T dt/2` (old forces);
-//! 2. **drift**: `x += v dt`, exact free rotation of `q`, Lees-Edwards wrap;
-//! 3. **box control**: advance the image offset by `gamma_dot L_y dt`;
-//!    barostat: rescale the controlled sides and positions by
-//!    `exp(rate dt)` from the last measured pressure;
+//! 1. **kick**: `v += F/m dt/2`, `L += T dt/2` (old forces), after the
+//!    Lees-Edwards image offset has advanced by `gamma_dot L_y dt`;
+//! 2. **drift**: `x += v dt`, exact free rotation of `q`, Lees-Edwards wrap
+//!    with the offset of the new time;
+//! 3. **box control**: barostat: rescale the controlled sides and positions
+//!    by `exp(rate dt)` from the last measured pressure (`v_x` follows the
+//!    mean flow);
 //! 4. **neighbours**: rebuild the pair list if the skin may be exhausted;
 //! 5. **forces**: evaluate every pair (contact law, history, dissipation,
 //!    virial) and gather forces and torques per particle;
@@ -100,6 +102,10 @@ impl Simulation {
     pub fn step(&mut self) -> Result<(), SimError> {
         let dt = self.dt;
         let mut lap = Lap::start();
+        // The offset moves first: particles crossing the sheared boundary
+        // during the drift are wrapped with the offset of the new time.
+        self.domain.advance_offset(dt);
+        self.strain += self.domain.shear_rate * dt;
         integrate::kick(&mut self.particles, 0.5 * dt);
         integrate::drift(
             &mut self.particles,
@@ -109,8 +115,6 @@ impl Simulation {
         );
         lap.lap(&mut self.timers.integration);
 
-        self.domain.advance_offset(dt);
-        self.strain += self.domain.shear_rate * dt;
         self.control_pressure();
         self.neighbours.time_since_build += dt;
         lap.lap(&mut self.timers.box_control);
@@ -186,7 +190,16 @@ impl Simulation {
         self.domain.ly *= scale.y;
         self.domain.lz *= scale.z;
         self.domain.offset *= scale.x;
-        for x in &mut self.particles.pos {
+        // Affine rescaling about y = 0; v_x follows the mean flow at the new
+        // height so that the velocity relative to the mean flow is unchanged.
+        let gd = self.domain.shear_rate;
+        for (x, v) in self
+            .particles
+            .pos
+            .iter_mut()
+            .zip(self.particles.vel.iter_mut())
+        {
+            v.x += gd * (scale.y - 1.0) * x.y;
             *x *= scale;
         }
     }
