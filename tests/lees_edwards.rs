@@ -97,3 +97,66 @@ fn spheres() {
         3000,
     );
 }
+
+/// A particle crossing the sheared boundary keeps its distance to a
+/// neighbour on the other side continuous: it is wrapped with the offset
+/// of the new time, not of the old one.
+#[test]
+fn crossing_the_boundary_is_continuous() {
+    use glam::{DQuat, DVec3};
+    use rodflow::contact::LinearSpringDashpot;
+    use rodflow::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+    use rodflow::particles::{Particles, Spherocylinder};
+    let (ly, gd) = (20.0, 0.05);
+    let shape = Spherocylinder::new(1.0, 1.0, 1.0);
+    let mut p = Particles::default();
+    // A just below the top, moving up through it; B 2 d away across it.
+    p.push(
+        &shape,
+        DVec3::new(5.0, 0.5 * ly - 0.01, 5.0),
+        DQuat::IDENTITY,
+    );
+    p.push(
+        &shape,
+        DVec3::new(5.0, -0.5 * ly + 2.0, 5.0),
+        DQuat::IDENTITY,
+    );
+    for i in 0..2 {
+        p.vel[i] = DVec3::new(gd * p.pos[i].y, 0.0, 0.0);
+    }
+    p.vel[0].y = 0.01;
+    let domain = LeesEdwardsBox::new(20.0, ly, 20.0, gd);
+    let baro = Barostat {
+        mode: BarostatMode::Off,
+        target: 1.0,
+        gain: 0.0,
+        rate_scale: 0.0,
+        fast_compression: None,
+    };
+    let law = LinearSpringDashpot::new(1.0, 0.5, 0.4, false);
+    let dt = 0.05;
+    let mut sim = Simulation::new(p, domain, law, baro, 0.2, dt).unwrap();
+    let gap = |s: &Simulation| {
+        s.domain
+            .minimum_image(s.particles.pos[0] - s.particles.pos[1])
+            .0
+    };
+    let mut last = gap(&sim);
+    // Constant velocities: the relative x velocity is gamma_dot dy(0).
+    let dy0 = last.y;
+    for _ in 0..100 {
+        sim.step().unwrap();
+        let now = gap(&sim);
+        let expect = DVec3::new(gd * dy0 * dt, 0.01 * dt, 0.0);
+        assert!(
+            (now - last - expect).length() < 1e-9,
+            "jump {:?}",
+            now - last - expect
+        );
+        last = now;
+    }
+    assert!(
+        sim.particles.pos[0].y < 0.0,
+        "particle 0 must have crossed the boundary"
+    );
+}
