@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{angular_momentum, no_barostat, total_energy};
+use common::{no_barostat, total_energy};
 use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use rodflow::contact::LinearSpringDashpot;
@@ -90,6 +90,4 @@ fn torque_free_rod_conserves_energy_and_angular_momentum() {
     assert!((sim.particles.ang_mom[0] - l0).length() < 1e-15);
     // The axis has precessed (the test is not trivially static).
     assert!((sim.particles.axis[0] - axis0).length() > 0.1);
-    // Angular momentum about the origin is conserved too (free flight).
-    let _ = angular_momentum(&sim);
 }

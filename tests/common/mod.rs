@@ -48,11 +48,3 @@ pub fn binary_pair(alpha: f64, axis: DVec3, gap: f64, speed: f64) -> Particles {
 pub fn total_energy(sim: &Simulation) -> f64 {
     sim.kinetic_energy() + sim.rotational_energy + sim.contacts.elastic_energy
 }
-
-/// Total angular momentum about the origin, lab frame (no periodic images involved).
-pub fn angular_momentum(sim: &Simulation) -> DVec3 {
-    let p = &sim.particles;
-    (0..p.len())
-        .map(|i| p.ang_mom[i] + p.pos[i].cross(p.vel[i] * p.mass[i]))
-        .sum()
-}
