@@ -9,7 +9,6 @@ use crate::observe::{summary, Row, Sampler, COLUMNS};
 use crate::prepare::{self, Compression};
 use crate::sim::Simulation;
 use serde_json::json;
-use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -200,5 +199,4 @@ fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
         );
     }
     monitor.message(&text);
-    let _ = std::io::stderr().flush();
 }

@@ -7,12 +7,9 @@
 use glam::DVec3;
 use rodflow::contact::{ContactInput, ContactLaw, LinearSpringDashpot};
 
-#[test]
-fn stick_then_slide_at_the_coulomb_limit() {
-    let (k, mu, overlap, dt, v) = (1.0, 0.4, 1e-3, 0.04, 2e-3);
-    let law = LinearSpringDashpot::new(k, 0.5, mu, false);
-    let slip = DVec3::new(v, 0.0, 0.0);
-    let input = ContactInput {
+/// A lasting contact with normal `y`, no normal motion, slipping at `slip`.
+fn driven(overlap: f64, slip: DVec3) -> ContactInput {
+    ContactInput {
         overlap,
         normal: DVec3::Y,
         velocity: slip,
@@ -20,7 +17,15 @@ fn stick_then_slide_at_the_coulomb_limit() {
         reduced_mass: 0.5,
         new_contact: false,
         prepaid: 0.0,
-    };
+    }
+}
+
+#[test]
+fn stick_then_slide_at_the_coulomb_limit() {
+    let (k, mu, overlap, dt, v) = (1.0, 0.4, 1e-3, 0.04, 2e-3);
+    let law = LinearSpringDashpot::new(k, 0.5, mu, false);
+    let slip = DVec3::new(v, 0.0, 0.0);
+    let input = driven(overlap, slip);
     let cap = mu * k * overlap;
     let mut spring = DVec3::ZERO;
     let (mut work, mut dissipated) = (0.0, 0.0);
@@ -69,15 +74,7 @@ fn frictionless_contact_has_no_tangential_force() {
     let law = LinearSpringDashpot::new(1.0, 0.5, 0.0, false);
     let mut spring = DVec3::ZERO;
     let slip = DVec3::new(1e-2, 0.0, 0.0);
-    let input = ContactInput {
-        overlap: 1e-3,
-        normal: DVec3::Y,
-        velocity: slip,
-        step_velocity: slip,
-        reduced_mass: 0.5,
-        new_contact: false,
-        prepaid: 0.0,
-    };
+    let input = driven(1e-3, slip);
     let out = law.evaluate(&input, &mut spring, 0.04);
     assert_eq!(out.force.x, 0.0);
     assert_eq!(spring, DVec3::ZERO);
