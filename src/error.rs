@@ -1,11 +1,19 @@
 //! Library errors, as typed enums; the command line renders them for people.
 
+use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum ConfigError {
-    #[error("invalid configuration file: {message}")]
-    Parse { message: String },
+    #[error("invalid configuration file: {detail}")]
+    Parse {
+        /// The parser's message alone.
+        message: String,
+        /// The message with the place in the file.
+        detail: String,
+        /// Byte range of the offending text.
+        span: Option<std::ops::Range<usize>>,
+    },
     #[error("`{key}` = {value} is out of range: allowed is {allowed}")]
     OutOfRange {
         key: String,
@@ -21,19 +29,42 @@ pub enum SimError {
     #[error(transparent)]
     Neighbour(#[from] crate::neighbour::verlet::NeighbourError),
     #[error(
-        "the simulation blew up at step {step}: {what} of particle {particle} is not finite; \
-         the time step may be too long for the stiffness"
+        "blow-up at step {step}: the {what} of particle {particle} is not finite; \
+         the time step is probably too long for the stiffness (dt = t_c / {steps_per_collision:.1}; \
+         the default is t_c / 50)"
     )]
     NonFinite {
         step: u64,
-        particle: usize,
+        particle: u32,
         what: &'static str,
+        steps_per_collision: f64,
     },
     #[error(
-        "overlap of {overlap:.3} diameters at step {step} exceeds the limit of {limit}: \
-         the time step is too long or the pressure too high for the stiffness"
+        "blow-up at step {step}: particle {particle} moved {distance:.3e} relative to the mean flow \
+         in one step (speed {speed:.3e}), more than the neighbour skin {skin}; the time step is \
+         probably too long for the stiffness (dt = t_c / {steps_per_collision:.1}; the default is t_c / 50)"
     )]
-    Overlap { step: u64, overlap: f64, limit: f64 },
+    Displacement {
+        step: u64,
+        particle: u32,
+        distance: f64,
+        skin: f64,
+        speed: f64,
+        steps_per_collision: f64,
+    },
+    #[error(
+        "blow-up at step {step}: particles {} and {} overlap by {overlap:.3} of the smaller diameter, \
+         more than run.max_overlap = {limit}; the time step is too long for the stiffness \
+         (dt = t_c / {steps_per_collision:.1}; the default is t_c / 50) or the pressure too high for it",
+        particles.0, particles.1
+    )]
+    Overlap {
+        step: u64,
+        particles: (u32, u32),
+        overlap: f64,
+        limit: f64,
+        steps_per_collision: f64,
+    },
     #[error("could not place {count} particles without overlap at volume fraction {phi}: lower preparation.initial_volume_fraction")]
     Placement { count: usize, phi: f64 },
 }
@@ -44,6 +75,32 @@ pub enum RunError {
     Config(#[from] ConfigError),
     #[error(transparent)]
     Sim(#[from] SimError),
+    #[error("{}", blow_up_text(.source, .phase, .checkpoint, .dir, *.suggested_dt))]
+    BlowUp {
+        source: SimError,
+        phase: &'static str,
+        /// The newest checkpoint written before the blow-up.
+        checkpoint: Option<PathBuf>,
+        dir: PathBuf,
+        suggested_dt: f64,
+    },
+    #[error(
+        "interrupted ({progress}); checkpoint {} written. Resume with: rodflow resume {}",
+        .checkpoint.display(), .dir.display()
+    )]
+    Interrupted {
+        dir: PathBuf,
+        checkpoint: PathBuf,
+        progress: String,
+    },
+    #[error("cannot resume {}: {reason}", .dir.display())]
+    NothingToResume { dir: PathBuf, reason: String },
+    #[error(
+        "{} already holds a run (it has checkpoints): resume it with `rodflow resume {}` \
+         or choose another --out",
+        .dir.display(), .dir.display()
+    )]
+    DirInUse { dir: PathBuf },
     #[error("{context}: {source}")]
     Io {
         context: String,
@@ -55,5 +112,26 @@ impl RunError {
     pub fn io(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> Self {
         let context = context.into();
         move |source| RunError::Io { context, source }
+    }
+}
+
+fn blow_up_text(
+    source: &SimError,
+    phase: &str,
+    checkpoint: &Option<PathBuf>,
+    dir: &Path,
+    suggested_dt: f64,
+) -> String {
+    match checkpoint {
+        Some(c) => format!(
+            "{source} (during the {phase}).\nThe last good checkpoint is {}; continue from it \
+             with a shorter time step: rodflow resume {} --set run.dt={suggested_dt:.4e}",
+            c.display(),
+            dir.display()
+        ),
+        None => format!(
+            "{source} (during the {phase}); no checkpoint was written yet: start again with a \
+             shorter run.dt (e.g. {suggested_dt:.4e})"
+        ),
     }
 }

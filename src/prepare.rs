@@ -22,9 +22,10 @@ use crate::sim::Simulation;
 use glam::{DQuat, DVec3};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
 
 /// Outcome of the compression, for the log.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Compression {
     pub steps: u64,
     pub time: f64,
@@ -159,12 +160,9 @@ pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
     }
 }
 
-/// Place, compress and return the packing ready for shear (steps 1-3),
-/// reporting progress as the fraction of `max_time` used.
-pub fn compressed_packing(
-    config: &Config,
-    mut progress: impl FnMut(&Simulation),
-) -> Result<(Simulation, Compression), SimError> {
+/// The dilute placed packing with the compression barostat switched on
+/// (steps 1-2), ready for [`Compressor`].
+pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.run.seed);
     let (particles, domain) = place(config, &mut rng)?;
     let d = config.derived();
@@ -178,44 +176,105 @@ pub fn compressed_packing(
         config.neighbour.skin,
         d.dt,
     )?;
+    sim.max_overlap = config.run.max_overlap;
+    Ok(sim)
+}
 
-    let prep = &config.preparation;
-    let target = config.shear.pressure;
-    let window = ((20.0 * d.collision_time / d.dt).round() as u64).max(10);
-    let max_steps = (prep.max_time * d.inertial_time / d.dt).ceil() as u64;
-    let n = sim.particles.len() as f64;
-    let e_scale = target * config.particles.diameter.powi(3);
-    let mut converged = false;
-    while sim.step < max_steps {
-        let (mut p_sum, mut ke_sum) = (0.0, 0.0);
-        for _ in 0..window {
-            sim.step()?;
-            let p = sim.pressure();
-            if p >= target {
-                sim.barostat.fast_compression = None;
-            }
-            p_sum += p;
-            ke_sum += sim.kinetic_energy() + sim.rotational_energy;
-        }
-        sim.check_health(0.5)?;
-        progress(&sim);
-        let (p_mean, ke_mean) = (p_sum / window as f64, ke_sum / window as f64 / n);
-        if sim.barostat.fast_compression.is_none()
-            && (p_mean / target - 1.0).abs() < prep.pressure_tolerance
-            && ke_mean < prep.kinetic_tolerance * e_scale
-        {
-            converged = true;
-            break;
+/// The compression (step 3) as a resumable state machine: call
+/// [`Compressor::after_step`] after every step until it says done. Its
+/// state is part of a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Compressor {
+    /// Steps per averaging window (20 collision times).
+    window: u64,
+    /// Step at which the compression gives up.
+    max_steps: u64,
+    target: f64,
+    pressure_tolerance: f64,
+    /// Kinetic energy per particle below which the packing is at rest.
+    kinetic_limit: f64,
+    p_sum: f64,
+    ke_sum: f64,
+    in_window: u64,
+}
+
+impl Compressor {
+    /// For a packing at step `step` (0 for a fresh one).
+    pub fn new(config: &Config, step: u64) -> Self {
+        let d = config.derived();
+        let prep = &config.preparation;
+        Self {
+            window: ((20.0 * d.collision_time / d.dt).round() as u64).max(10),
+            max_steps: step + (prep.max_time * d.inertial_time / d.dt).ceil() as u64,
+            target: config.shear.pressure,
+            pressure_tolerance: prep.pressure_tolerance,
+            kinetic_limit: prep.kinetic_tolerance
+                * config.shear.pressure
+                * config.particles.diameter.powi(3),
+            p_sum: 0.0,
+            ke_sum: 0.0,
+            in_window: 0,
         }
     }
-    let report = Compression {
-        steps: sim.step,
-        time: sim.time,
-        converged,
-        pressure: sim.pressure(),
-        volume_fraction: sim.volume_fraction(),
-    };
-    Ok((sim, report))
+
+    /// Account for the step just taken. `Some(report)` when the packing is
+    /// ready (or `max_time` is used up); `Err` if the state is unhealthy.
+    pub fn after_step(&mut self, sim: &mut Simulation) -> Result<Option<Compression>, SimError> {
+        let p = sim.pressure();
+        if p >= self.target {
+            sim.barostat.fast_compression = None;
+        }
+        self.p_sum += p;
+        self.ke_sum += sim.kinetic_energy() + sim.rotational_energy;
+        self.in_window += 1;
+        if self.in_window < self.window {
+            return Ok(None);
+        }
+        sim.check_health()?;
+        let w = self.window as f64;
+        let (p_mean, ke_mean) = (
+            self.p_sum / w,
+            self.ke_sum / w / sim.particles.len() as f64,
+        );
+        (self.p_sum, self.ke_sum, self.in_window) = (0.0, 0.0, 0);
+        let converged = sim.barostat.fast_compression.is_none()
+            && (p_mean / self.target - 1.0).abs() < self.pressure_tolerance
+            && ke_mean < self.kinetic_limit;
+        if converged || sim.step >= self.max_steps {
+            return Ok(Some(Compression {
+                steps: sim.step,
+                time: sim.time,
+                converged,
+                pressure: sim.pressure(),
+                volume_fraction: sim.volume_fraction(),
+            }));
+        }
+        Ok(None)
+    }
+
+    /// Fraction of the time budget used at `step`.
+    pub fn budget_used(&self, step: u64) -> f64 {
+        step as f64 / self.max_steps.max(1) as f64
+    }
+}
+
+/// Place, compress and return the packing ready for shear (steps 1-3),
+/// calling `progress` after every averaging window.
+pub fn compressed_packing(
+    config: &Config,
+    mut progress: impl FnMut(&Simulation),
+) -> Result<(Simulation, Compression), SimError> {
+    let mut sim = initial_packing(config)?;
+    let mut compressor = Compressor::new(config, 0);
+    loop {
+        sim.step()?;
+        if let Some(report) = compressor.after_step(&mut sim)? {
+            return Ok((sim, report));
+        }
+        if compressor.in_window == 0 {
+            progress(&sim);
+        }
+    }
 }
 
 /// Turn a compressed packing into a sheared one (step 4).

@@ -1,12 +1,18 @@
 //! The `rodflow` command line.
 
+pub mod diagnostics;
 pub mod progress;
 
-use crate::config::{overrides, template};
-use crate::runner;
+use crate::config::{overrides, template, Config};
+use crate::error::RunError;
+use crate::io::{checkpoint, gsd::GsdWriter, trajectory};
+use crate::runner::{self, state::RunState, Options, Outcome};
 use clap::{Parser, Subcommand};
 use miette::{miette, IntoDiagnostic};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -35,13 +41,58 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Continue an interrupted (or extend a finished) run from its newest
+    /// intact checkpoint.
+    Resume {
+        /// The run directory.
+        dir: PathBuf,
+        /// Override a value that does not change the state reached, e.g.
+        /// --set run.dt=0.01, run.strain=40 (longer run), run.threads=1.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Write one trajectory frame (GSD, HOOMD schema) from a checkpoint.
+    Snapshot {
+        /// A run directory (its newest intact checkpoint) or a .ckpt file.
+        from: PathBuf,
+        /// Output file (default: snapshot-<step>.gsd beside the checkpoints).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Print the full default configuration as commented TOML.
     Config,
 }
 
-pub fn main() -> miette::Result<()> {
+pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    match dispatch(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Interrupted(text)) => {
+            eprintln!("{text}");
+            ExitCode::from(130)
+        }
+        Err(Failure::Report(r)) => {
+            eprintln!("{r:?}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+enum Failure {
+    Interrupted(String),
+    Report(miette::Report),
+}
+
+impl From<miette::Report> for Failure {
+    fn from(r: miette::Report) -> Self {
+        Failure::Report(r)
+    }
+}
+
+fn dispatch(command: Command) -> Result<(), Failure> {
+    match command {
         Command::Config => {
             print!("{}", template::default_toml());
             Ok(())
@@ -52,7 +103,7 @@ pub fn main() -> miette::Result<()> {
             set,
             quiet,
         } => {
-            let (text, stem) = match &config {
+            let (text, stem, name) = match &config {
                 Some(path) => (
                     std::fs::read_to_string(path)
                         .into_diagnostic()
@@ -60,42 +111,148 @@ pub fn main() -> miette::Result<()> {
                     path.file_stem()
                         .map(|s| s.to_string_lossy().into_owned())
                         .unwrap_or("run".into()),
+                    path.display().to_string(),
                 ),
-                None => (String::new(), "default".to_string()),
+                None => (
+                    String::new(),
+                    "default".to_string(),
+                    "the built-in default".to_string(),
+                ),
             };
             let cfg = overrides::resolve(&text, &set).map_err(|e| {
-                let source = config
-                    .as_ref()
-                    .map(|p| p.display().to_string())
-                    .unwrap_or("the built-in default".into());
-                miette!(
-                    help = "`rodflow config` prints every key with its default and meaning",
-                    "{e}"
+                diagnostics::report(
+                    &e,
+                    &diagnostics::Source {
+                        name,
+                        text: &text,
+                        sets: &set,
+                    },
                 )
-                .wrap_err(format!("configuration from {source}"))
             })?;
             let out =
                 out.unwrap_or_else(|| crate::io::run_dir::fresh(&PathBuf::from("runs"), &stem));
             let mut monitor = progress::Terminal::new(quiet);
-            let outcome = runner::run(&cfg, &out, &mut monitor).map_err(|e| miette!("{e}"))?;
-            if !quiet {
-                let s = &outcome.summary;
-                let get = |k: &str| s[k]["mean"].as_f64().unwrap_or(f64::NAN);
-                let err = |k: &str| s[k]["stderr"].as_f64().unwrap_or(f64::NAN);
-                eprintln!(
-                    "steady state (strain >= {}): mu = {:.4} +- {:.4}, p_yy/p_y = {:.4} +- {:.4}, phi = {:.4}, z = {:.3}",
-                    s["run"]["averaged_from_strain"], get("mu"), err("mu"),
-                    get("p_yy") / cfg.shear.pressure, err("p_yy") / cfg.shear.pressure,
-                    get("phi"), get("z")
-                );
-                eprintln!(
-                    "{:.3e} particle-steps per second; outputs in {}",
-                    s["particle_steps_per_second"].as_f64().unwrap_or(0.0),
-                    out.display()
-                );
-            }
-            println!("{}", out.display());
-            Ok(())
+            let options = interruptible();
+            let outcome = runner::run_with(&cfg, &out, &options, &mut monitor);
+            finish(outcome, &out, quiet)
         }
+        Command::Resume { dir, set, quiet } => {
+            let mut monitor = progress::Terminal::new(quiet);
+            let options = interruptible();
+            let outcome = runner::resume(&dir, &set, &options, &mut monitor);
+            if let Err(RunError::Config(e)) = &outcome {
+                let text = toml_of_checkpoint(&dir);
+                return Err(diagnostics::report(
+                    e,
+                    &diagnostics::Source {
+                        name: format!("{}/config.toml", dir.display()),
+                        text: &text,
+                        sets: &set,
+                    },
+                )
+                .into());
+            }
+            finish(outcome, &dir, quiet)
+        }
+        Command::Snapshot { from, out } => snapshot(&from, out),
     }
+}
+
+/// Options whose stop flag is raised by SIGINT or SIGTERM; a second
+/// signal exits at once.
+fn interruptible() -> Options {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let installed = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            eprintln!("second interrupt: exiting without a checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!("interrupt: writing a checkpoint after this step (interrupt again to exit now)");
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: no signal handler ({e}): an interrupt will not write a checkpoint");
+    }
+    Options { stop: Some(stop) }
+}
+
+fn toml_of_checkpoint(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default()
+}
+
+fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result<(), Failure> {
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e @ RunError::Interrupted { .. }) => return Err(Failure::Interrupted(e.to_string())),
+        Err(e) => return Err(miette!("{e}").into()),
+    };
+    if !quiet {
+        let s = &outcome.summary;
+        let get = |k: &str| s[k]["mean"].as_f64().unwrap_or(f64::NAN);
+        let err = |k: &str| s[k]["stderr"].as_f64().unwrap_or(f64::NAN);
+        let p = outcome.simulation.barostat.target;
+        eprintln!(
+            "steady state (strain >= {}): mu = {:.4} +- {:.4}, p_yy/p_y = {:.4} +- {:.4}, phi = {:.4}, z = {:.3}",
+            s["run"]["averaged_from_strain"], get("mu"), err("mu"),
+            get("p_yy") / p, err("p_yy") / p,
+            get("phi"), get("z")
+        );
+        eprintln!(
+            "{:.3e} particle-steps per second; outputs in {}",
+            s["particle_steps_per_second"].as_f64().unwrap_or(0.0),
+            out.display()
+        );
+    }
+    println!("{}", out.display());
+    Ok(())
+}
+
+fn snapshot(from: &Path, out: Option<PathBuf>) -> Result<(), Failure> {
+    let (path, state): (PathBuf, RunState) = if from.is_dir() {
+        let loaded = checkpoint::newest_valid::<RunState>(from)
+            .ok_or_else(|| miette!("{} has no readable checkpoint", from.display()))?;
+        for (p, why) in &loaded.skipped {
+            eprintln!("warning: skipping checkpoint {}: {why}", p.display());
+        }
+        (loaded.path, loaded.state)
+    } else {
+        let bytes = std::fs::read(from)
+            .into_diagnostic()
+            .map_err(|e| e.wrap_err(format!("reading {}", from.display())))?;
+        let (_, state) = checkpoint::decode(&bytes)
+            .map_err(|e| miette!("{}: {e}", from.display()))?;
+        (from.to_path_buf(), state)
+    };
+    let out = out.unwrap_or_else(|| {
+        path.parent()
+            .unwrap_or(Path::new("."))
+            .join(format!("snapshot-{:012}.gsd", state.steps))
+    });
+    write_snapshot(&state.sim, &state.config, &out)
+        .into_diagnostic()
+        .map_err(|e| e.wrap_err(format!("writing {}", out.display())))?;
+    println!("{}", out.display());
+    Ok(())
+}
+
+/// One frame of `sim` as a GSD file.
+pub fn write_snapshot(
+    sim: &crate::Simulation,
+    config: &Config,
+    out: &Path,
+) -> std::io::Result<()> {
+    // Written beside the target and renamed: never a half-written file.
+    let mut tmp = out.as_os_str().to_owned();
+    tmp.push(".partial");
+    let tmp = PathBuf::from(tmp);
+    let mut w = GsdWriter::create(
+        &tmp,
+        &format!("rodflow {}", env!("CARGO_PKG_VERSION")),
+        trajectory::SCHEMA,
+        trajectory::SCHEMA_VERSION,
+    )?;
+    w.write_frame(&trajectory::frame(sim, config, true))?;
+    w.sync()?;
+    drop(w);
+    std::fs::rename(&tmp, out)
 }

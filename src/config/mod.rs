@@ -23,6 +23,8 @@ pub struct Config {
     pub preparation: PreparationConfig,
     pub run: RunConfig,
     pub output: OutputConfig,
+    pub checkpoint: CheckpointConfig,
+    pub trajectory: TrajectoryConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -144,6 +146,8 @@ pub struct RunConfig {
     /// Time step; 0 means `t_c / steps_per_collision`.
     pub dt: f64,
     pub steps_per_collision: f64,
+    /// Blow-up limit: largest overlap relative to the smaller diameter.
+    pub max_overlap: f64,
 }
 
 impl Default for RunConfig {
@@ -154,6 +158,7 @@ impl Default for RunConfig {
             threads: 0,
             dt: 0.0,
             steps_per_collision: 50.0,
+            max_overlap: crate::sim::DEFAULT_MAX_OVERLAP,
         }
     }
 }
@@ -174,6 +179,47 @@ impl Default for OutputConfig {
     }
 }
 
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CheckpointConfig {
+    /// Wall-clock minutes between checkpoints (0: off).
+    pub wall_minutes: f64,
+    /// Steps between checkpoints (0: off).
+    pub every_steps: u64,
+    /// Checkpoints kept (the newest ones).
+    pub keep: usize,
+}
+
+impl Default for CheckpointConfig {
+    fn default() -> Self {
+        Self {
+            wall_minutes: 10.0,
+            every_steps: 0,
+            keep: 2,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrajectoryConfig {
+    pub enabled: bool,
+    /// Strain between two frames.
+    pub every_strain: f64,
+    /// Particle types, one per bin of the size distribution.
+    pub size_bins: usize,
+}
+
+impl Default for TrajectoryConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            every_strain: 0.1,
+            size_bins: 8,
+        }
+    }
+}
+
 /// Quantities derived from the configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Derived {
@@ -188,12 +234,31 @@ pub struct Derived {
     pub sample_steps: u64,
     /// Total shear steps.
     pub shear_steps: u64,
+    /// Steps between trajectory frames.
+    pub trajectory_steps: u64,
 }
 
 impl Config {
     /// Parse TOML text (no overrides) and validate.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         overrides::resolve(text, &[])
+    }
+
+    /// The configuration as stored in checkpoints: `run.threads` is reset to
+    /// 0, since results do not depend on it.
+    pub fn normalised(&self) -> Config {
+        let mut c = self.clone();
+        c.run.threads = 0;
+        c
+    }
+
+    /// FNV-1a hash of the normalised configuration's TOML text: equal for
+    /// configurations that give the same run.
+    pub fn hash(&self) -> u64 {
+        let text = toml::to_string(&self.normalised()).expect("config serialises");
+        text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+        })
     }
 
     /// Scale-factor range of the size distribution: uniform with mean 1 and
@@ -234,7 +299,24 @@ impl Config {
             dt,
             sample_steps: ((self.output.sample_strain * steps_per_strain).round() as u64).max(1),
             shear_steps: (self.run.strain * steps_per_strain).ceil() as u64,
+            trajectory_steps: ((self.trajectory.every_strain * steps_per_strain).round() as u64)
+                .max(1),
         }
+    }
+
+    /// Advice on accepted but unusual values (printed, not refused).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let d = self.derived();
+        if d.dt > d.collision_time / 10.0 {
+            out.push(format!(
+                "the time step {:.4e} is t_c / {:.1}: collisions are resolved by fewer than 10 steps \
+                 (the default is t_c / 50); expect inaccurate restitution or a blow-up",
+                d.dt,
+                d.collision_time / d.dt
+            ));
+        }
+        out
     }
 
     /// Check every value against its allowed range.
@@ -390,20 +472,27 @@ impl Config {
             "0 (automatic: t_c / steps_per_collision) or a positive time step",
         )?;
         check(
-            r.steps_per_collision >= 5.0,
+            r.steps_per_collision >= 2.0 && r.steps_per_collision.is_finite(),
             "run.steps_per_collision",
             r.steps_per_collision,
-            ">= 5",
+            ">= 2 (50 is the default; below 10 collisions are poorly resolved)",
+        )?;
+        check(
+            r.max_overlap > 0.0 && r.max_overlap <= 1.0,
+            "run.max_overlap",
+            r.max_overlap,
+            "0 < fraction <= 1 of the smaller diameter",
         )?;
         let d = self.derived();
         if r.dt > 0.0 {
             check(
-                r.dt <= d.collision_time / 5.0,
+                r.dt <= d.collision_time / 2.0,
                 "run.dt",
                 r.dt,
                 &format!(
-                    "<= t_c / 5 = {:.4} (t_c = {:.4} is the collision time of the lightest pair)",
-                    d.collision_time / 5.0,
+                    "<= t_c / 2 = {:.4} (t_c = {:.4} is the collision time of the lightest pair; \
+                     t_c / 50 is the default)",
+                    d.collision_time / 2.0,
                     d.collision_time
                 ),
             )?;
@@ -428,7 +517,64 @@ impl Config {
                 allowed: "I > 0 for a shear run".into(),
             });
         }
-        Ok(())
+        let c = &self.checkpoint;
+        check(
+            c.wall_minutes >= 0.0 && c.wall_minutes.is_finite(),
+            "checkpoint.wall_minutes",
+            c.wall_minutes,
+            "0 (off) or a positive number of minutes",
+        )?;
+        check(
+            c.keep >= 1 && c.keep <= 1000,
+            "checkpoint.keep",
+            c.keep,
+            "1 <= keep <= 1000",
+        )?;
+        let t = &self.trajectory;
+        check(
+            t.every_strain > 0.0 && t.every_strain.is_finite(),
+            "trajectory.every_strain",
+            t.every_strain,
+            "a positive strain interval (set trajectory.enabled = false for no trajectory)",
+        )?;
+        check(
+            t.size_bins >= 1 && t.size_bins <= 256,
+            "trajectory.size_bins",
+            t.size_bins,
+            "1 <= bins <= 256",
+        )?;
+        self.check_box_size()
+    }
+
+    /// The compressed box must be wider than twice the neighbour cutoff
+    /// (`2 (l_max + skin)`, `l_max` the longest rod) or the minimum image is
+    /// not unique. Estimated before the run at a volume fraction of 0.7,
+    /// denser than any sheared packing.
+    fn check_box_size(&self) -> Result<(), ConfigError> {
+        const PHI_MAX: f64 = 0.7;
+        let p = &self.particles;
+        let mean_volume = Spherocylinder::new(p.diameter, p.aspect_ratio, p.density).volume()
+            * (1.0 + 3.0 * p.polydispersity.powi(2));
+        let (ax, az) = (self.box_shape.lx_over_ly, self.box_shape.lz_over_ly);
+        let ly = (p.count as f64 * mean_volume / PHI_MAX / (ax * az)).cbrt();
+        let side = ly * ax.min(az).min(1.0);
+        let longest = p.diameter * self.scale_range().1 * p.aspect_ratio;
+        let cutoff = 2.0 * (longest + self.neighbour.skin);
+        if side > cutoff {
+            return Ok(());
+        }
+        let needed = (cutoff / side).powi(3) * p.count as f64;
+        Err(ConfigError::OutOfRange {
+            key: "particles.count".into(),
+            value: p.count.to_string(),
+            allowed: format!(
+                "enough particles for a box wider than two particle lengths: the narrowest side \
+                 would be about {side:.2} d, not more than 2 (longest rod {longest:.2} + skin {}) = \
+                 {cutoff:.2} d; use count >= {} or a box closer to cubic",
+                self.neighbour.skin,
+                needed.ceil() as u64 + 1
+            ),
+        })
     }
 }
 

@@ -8,12 +8,8 @@ use crate::error::ConfigError;
 /// TOML value or else as a string) and validate.
 pub fn resolve(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
     // Parse the file on its own first, so errors point at its lines.
-    let _: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
-        message: e.to_string(),
-    })?;
-    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
-        message: e.to_string(),
-    })?;
+    let _: Config = toml::from_str(text).map_err(parse_error)?;
+    let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
     for set in sets {
         apply(&mut table, set)?;
     }
@@ -25,6 +21,32 @@ pub fn resolve(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
         })?;
     config.validate()?;
     Ok(config)
+}
+
+fn parse_error(e: toml::de::Error) -> ConfigError {
+    ConfigError::Parse {
+        message: e.message().to_string(),
+        detail: e.to_string(),
+        span: e.span(),
+    }
+}
+
+/// Byte range of the value of `section.key` in the TOML `text`, if it is
+/// written there.
+pub fn locate(text: &str, key: &str) -> Option<std::ops::Range<usize>> {
+    let (section, name) = key.split_once('.')?;
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    let (_, table) = doc
+        .get_ref()
+        .iter()
+        .find(|(k, _)| k.get_ref().as_ref() == section)?;
+    let toml::de::DeValue::Table(table) = table.get_ref() else {
+        return None;
+    };
+    let (_, value) = table
+        .iter()
+        .find(|(k, _)| k.get_ref().as_ref() == name)?;
+    Some(value.span())
 }
 
 fn apply(table: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
@@ -85,6 +107,16 @@ mod tests {
         assert!(e.contains("KEY=VALUE"), "{e}");
         let e = resolve("", &["friction=1".into()]).unwrap_err().to_string();
         assert!(e.contains("section.key"), "{e}");
+    }
+
+    #[test]
+    fn values_are_located_in_the_file() {
+        let text = "# c\n[contact]\nfriction = -0.5 # bad\n[run]\nstrain = 3.0\n";
+        let r = locate(text, "contact.friction").unwrap();
+        assert_eq!(&text[r], "-0.5");
+        let r = locate(text, "run.strain").unwrap();
+        assert_eq!(&text[r], "3.0");
+        assert!(locate(text, "run.seed").is_none());
     }
 
     #[test]

@@ -102,6 +102,11 @@ pub const DOCS: &[(&str, &str, &str)] = &[
         "time steps per binary collision time t_c of the lightest pair",
     ),
     (
+        "run",
+        "max_overlap",
+        "blow-up limit: largest overlap relative to the smaller diameter of the pair",
+    ),
+    (
         "output",
         "sample_strain",
         "strain between two rows of timeseries.csv (each row averages over its interval)",
@@ -110,6 +115,36 @@ pub const DOCS: &[(&str, &str, &str)] = &[
         "output",
         "average_from",
         "fraction of the run after which summary.json averages",
+    ),
+    (
+        "checkpoint",
+        "wall_minutes",
+        "wall-clock minutes between checkpoints, 0 = off (one is always written at the start of shear and at the end)",
+    ),
+    (
+        "checkpoint",
+        "every_steps",
+        "time steps between checkpoints, 0 = off",
+    ),
+    (
+        "checkpoint",
+        "keep",
+        "number of newest checkpoints kept in checkpoints/",
+    ),
+    (
+        "trajectory",
+        "enabled",
+        "write trajectory.gsd (HOOMD schema, opens in OVITO)",
+    ),
+    (
+        "trajectory",
+        "every_strain",
+        "strain between two trajectory frames",
+    ),
+    (
+        "trajectory",
+        "size_bins",
+        "particle types in the trajectory: one per bin of the size distribution",
     ),
 ];
 

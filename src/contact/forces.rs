@@ -30,6 +30,8 @@ pub struct ContactSums {
     pub sliding: u64,
     /// Largest overlap relative to the smaller diameter of the pair.
     pub max_overlap: f64,
+    /// Key (`(id_i << 32) | id_j`) of the pair with the largest overlap.
+    pub max_overlap_key: u64,
 }
 
 impl ContactSums {
@@ -44,7 +46,11 @@ impl ContactSums {
         self.elastic_energy += o.elastic_energy;
         self.contacts += o.contacts;
         self.sliding += o.sliding;
-        self.max_overlap = self.max_overlap.max(o.max_overlap);
+        // Strictly larger: the earliest chunk wins ties, whatever the threads.
+        if o.max_overlap > self.max_overlap {
+            self.max_overlap = o.max_overlap;
+            self.max_overlap_key = o.max_overlap_key;
+        }
     }
 }
 
@@ -197,5 +203,9 @@ fn evaluate_pair<L: ContactLaw>(
     sums.elastic_energy += out.elastic_energy;
     sums.contacts += 1;
     sums.sliding += out.sliding as u64;
-    sums.max_overlap = sums.max_overlap.max(overlap / (2.0 * ri.min(rj)));
+    let relative = overlap / (2.0 * ri.min(rj));
+    if relative > sums.max_overlap {
+        sums.max_overlap = relative;
+        sums.max_overlap_key = pair.key;
+    }
 }

@@ -33,7 +33,17 @@ pub fn kick(p: &mut Particles, h: f64) {
 /// `x += v dt` (and the non-affine displacement `u += (v - gamma_dot y x) dt`
 /// for the neighbour list), free rotation of `q` by `dt`, refresh `e` and
 /// `w`, and wrap into the box.
-pub fn drift(p: &mut Particles, displacement: &mut [DVec3], domain: &LeesEdwardsBox, dt: f64) {
+///
+/// Returns the largest distance a surface point moved relative to the mean
+/// flow in this step, `|u_step| + h |e - e_old|`, and the index of that
+/// particle (the lowest index on ties; infinite where the state is not
+/// finite): the blow-up detector of [`crate::sim::Simulation::step`].
+pub fn drift(
+    p: &mut Particles,
+    displacement: &mut [DVec3],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+) -> (f64, usize) {
     (
         p.pos.par_iter_mut(),
         p.vel.par_iter_mut(),
@@ -44,15 +54,31 @@ pub fn drift(p: &mut Particles, displacement: &mut [DVec3], domain: &LeesEdwards
         p.ang_mom.par_iter(),
         p.inertia_par.par_iter(),
         p.inertia_perp.par_iter(),
+        p.half_length.par_iter(),
     )
         .into_par_iter()
         .with_min_len(MIN_LEN)
-        .for_each(|(x, v, u, q, e, w, l, ip, it)| {
-            *u += (*v - domain.streaming_velocity(*x)) * dt;
+        .enumerate()
+        .map(|(k, (x, v, u, q, e, w, l, ip, it, h))| {
+            let du = (*v - domain.streaming_velocity(*x)) * dt;
+            *u += du;
             *x += *v * dt;
+            let e_old = *e;
             *q = free_rotation(*q, *l, *ip, *it, dt);
             *e = *q * DVec3::Z;
             *w = omega_from(*l, *e, *ip, *it);
             domain.wrap(x, v);
-        });
+            let moved = du.length() + h * (*e - e_old).length();
+            (if moved.is_finite() { moved } else { f64::INFINITY }, k)
+        })
+        .reduce(
+            || (0.0, usize::MAX),
+            |a, b| {
+                if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+                    b
+                } else {
+                    a
+                }
+            },
+        )
 }

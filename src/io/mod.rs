@@ -1,6 +1,9 @@
-//! Files: atomic writes and the run directory.
+//! Files: atomic writes, the run directory, checkpoints and trajectories.
 
 pub mod atomic;
+pub mod checkpoint;
+pub mod gsd;
 pub mod run_dir;
+pub mod trajectory;
 
 pub use atomic::write_atomic;

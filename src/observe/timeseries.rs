@@ -45,7 +45,7 @@ pub const CLOCK_COLUMNS: &[&str] = &["step", "time", "strain"];
 
 pub type Row = Vec<f64>;
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sampler {
     stress: Tensor,
     p_coll: f64,

@@ -32,6 +32,9 @@ use crate::particles::Particles;
 use serde::{Deserialize, Serialize};
 use timers::{Lap, StageTimers};
 
+/// Default of [`Simulation::max_overlap`] (`run.max_overlap`).
+pub const DEFAULT_MAX_OVERLAP: f64 = 0.1;
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Simulation {
     pub particles: Particles,
@@ -50,6 +53,12 @@ pub struct Simulation {
     pub kinetic: Tensor,
     /// Rotational kinetic energy after the last step.
     pub rotational_energy: f64,
+    /// Blow-up limit on the overlap relative to the smaller diameter of
+    /// the pair, checked after every force evaluation.
+    pub max_overlap: f64,
+    /// Wall-clock seconds per stage: not part of the state (checkpoints of
+    /// the same run are identical whatever the machine did).
+    #[serde(skip)]
     pub timers: StageTimers,
     #[serde(skip)]
     scratch_pairs: Vec<ContactSums>,
@@ -80,6 +89,7 @@ impl Simulation {
             contacts: ContactSums::default(),
             kinetic: [[0.0; 3]; 3],
             rotational_energy: 0.0,
+            max_overlap: DEFAULT_MAX_OVERLAP,
             timers: StageTimers::default(),
             scratch_pairs: Vec::new(),
             scratch_kinetic: Vec::new(),
@@ -107,13 +117,16 @@ impl Simulation {
         self.domain.advance_offset(dt);
         self.strain += self.domain.shear_rate * dt;
         integrate::kick(&mut self.particles, 0.5 * dt);
-        integrate::drift(
+        let (moved, who) = integrate::drift(
             &mut self.particles,
             &mut self.neighbours.displacement,
             &self.domain,
             dt,
         );
         lap.lap(&mut self.timers.integration);
+        if !(moved <= self.neighbours.skin) {
+            return Err(self.displacement_error(moved, who));
+        }
 
         self.control_pressure();
         self.neighbours.time_since_build += dt;
@@ -134,6 +147,9 @@ impl Simulation {
         );
         integrate::kick(&mut self.particles, 0.5 * dt);
         lap.lap(&mut self.timers.forces);
+        if !(self.contacts.max_overlap <= self.max_overlap) {
+            return Err(self.overlap_error());
+        }
 
         self.measure();
         self.step += 1;
@@ -241,31 +257,71 @@ impl Simulation {
             .sum()
     }
 
-    /// Check that positions and velocities are finite and overlaps moderate.
-    pub fn check_health(&self, max_overlap: f64) -> Result<(), SimError> {
-        let p = &self.particles;
-        for i in 0..p.len() {
-            let what = if !p.pos[i].is_finite() {
-                "position"
-            } else if !p.vel[i].is_finite() {
+    /// Collision time of a pair of particle `i` with its twin.
+    fn collision_time_of(&self, i: usize) -> f64 {
+        self.law.collision_time(0.5 * self.particles.mass[i])
+    }
+
+    fn displacement_error(&self, moved: f64, i: usize) -> SimError {
+        let i = i.min(self.particles.len().saturating_sub(1));
+        let id = self.particles.id[i];
+        if !moved.is_finite() {
+            let p = &self.particles;
+            let what = if !p.vel[i].is_finite() {
                 "velocity"
             } else if !p.ang_mom[i].is_finite() {
                 "angular momentum"
+            } else if !p.pos[i].is_finite() {
+                "position"
             } else {
-                continue;
+                "orientation"
             };
-            return Err(SimError::NonFinite {
-                step: self.step,
-                particle: i,
+            return SimError::NonFinite {
+                step: self.step + 1,
+                particle: id,
                 what,
-            });
+                steps_per_collision: self.collision_time_of(i) / self.dt,
+            };
         }
-        if self.contacts.max_overlap > max_overlap {
-            return Err(SimError::Overlap {
-                step: self.step,
-                overlap: self.contacts.max_overlap,
-                limit: max_overlap,
-            });
+        SimError::Displacement {
+            step: self.step + 1,
+            particle: id,
+            distance: moved,
+            skin: self.neighbours.skin,
+            speed: (moved / self.dt),
+            steps_per_collision: self.collision_time_of(i) / self.dt,
+        }
+    }
+
+    fn overlap_error(&self) -> SimError {
+        let key = self.contacts.max_overlap_key;
+        let (a, b) = ((key >> 32) as u32, key as u32);
+        let i = self
+            .particles
+            .id
+            .iter()
+            .position(|&id| id == a)
+            .unwrap_or(0);
+        SimError::Overlap {
+            step: self.step + 1,
+            particles: (a, b),
+            overlap: self.contacts.max_overlap,
+            limit: self.max_overlap,
+            steps_per_collision: self.collision_time_of(i) / self.dt,
+        }
+    }
+
+    /// Check that positions, velocities and angular momenta are finite and
+    /// that no overlap exceeds [`Simulation::max_overlap`].
+    pub fn check_health(&self) -> Result<(), SimError> {
+        let p = &self.particles;
+        for i in 0..p.len() {
+            if !(p.pos[i].is_finite() && p.vel[i].is_finite() && p.ang_mom[i].is_finite()) {
+                return Err(self.displacement_error(f64::INFINITY, i));
+            }
+        }
+        if !(self.contacts.max_overlap <= self.max_overlap) {
+            return Err(self.overlap_error());
         }
         Ok(())
     }

@@ -1,0 +1,651 @@
+//! Driving a run: preparation, shear with the observers on their schedule,
+//! checkpoints, interruption, resumption, and the output files of the run
+//! directory:
+//!
+//! - `config.toml`: the configuration, every value with its comment;
+//! - `timeseries.csv`: one row per sampling interval;
+//! - `trajectory.gsd`: frames for OVITO (see [`crate::io::trajectory`]);
+//! - `checkpoints/NNNNNNNNNNNN.ckpt`: the newest `checkpoint.keep` states;
+//! - `summary.json`: steady-state means with errors, written at the end.
+//!
+//! A resumed run continues from the newest intact checkpoint: the time
+//! series is rewritten from the rows in the checkpoint and the trajectory
+//! cut back to the checkpoint's length, so the files of an interrupted and
+//! resumed run are byte-identical to those of an uninterrupted one.
+
+pub mod state;
+
+use crate::config::{overrides, template, Config};
+use crate::error::{ConfigError, RunError};
+use crate::io::checkpoint;
+use crate::io::gsd::GsdWriter;
+use crate::io::{trajectory, write_atomic};
+use crate::observe::{summary, Row, Sampler, COLUMNS};
+use crate::prepare::{self, Compression, Compressor};
+use crate::sim::Simulation;
+use serde_json::json;
+use state::{Phase, RunState, Schedule};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What a monitor (progress bar, log) is told during a run.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub strain: f64,
+    pub target_strain: f64,
+    pub mu: f64,
+    pub p_yy: f64,
+    pub particle_steps_per_second: f64,
+    pub elapsed: f64,
+}
+
+impl Progress {
+    pub fn fraction(&self) -> f64 {
+        (self.strain / self.target_strain).clamp(0.0, 1.0)
+    }
+
+    /// Estimated seconds left.
+    pub fn remaining(&self) -> f64 {
+        let f = self.fraction();
+        if f > 0.0 {
+            self.elapsed * (1.0 - f) / f
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+pub trait Monitor: Send {
+    fn message(&mut self, text: &str);
+    fn preparing(&mut self, _sim: &Simulation) {}
+    fn shearing(&mut self, _progress: &Progress) {}
+    fn finished(&mut self) {}
+}
+
+/// A monitor that says nothing.
+pub struct Silent;
+impl Monitor for Silent {
+    fn message(&mut self, _text: &str) {}
+}
+
+/// How a run is driven, beyond its configuration.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Set (e.g. by a SIGINT/SIGTERM handler) to stop after the current
+    /// step with a checkpoint.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// Result of a finished run.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub rows: Vec<Row>,
+    pub summary: serde_json::Value,
+    pub simulation: Simulation,
+}
+
+/// Run `config` writing into `out` (created if missing).
+pub fn run(config: &Config, out: &Path, monitor: &mut dyn Monitor) -> Result<Outcome, RunError> {
+    run_with(config, out, &Options::default(), monitor)
+}
+
+/// [`run`] with [`Options`].
+pub fn run_with(
+    config: &Config,
+    out: &Path,
+    options: &Options,
+    monitor: &mut dyn Monitor,
+) -> Result<Outcome, RunError> {
+    if !checkpoint::list(out).is_empty() {
+        return Err(RunError::DirInUse {
+            dir: out.to_path_buf(),
+        });
+    }
+    in_pool(config.run.threads, |threads| {
+        std::fs::create_dir_all(out)
+            .map_err(RunError::io(format!("creating {}", out.display())))?;
+        write_config(out, config)?;
+        announce(monitor, config, threads);
+        let sim = prepare::initial_packing(config)?;
+        let state = RunState {
+            config: config.normalised(),
+            phase: Phase::Compressing(Compressor::new(config, 0)),
+            sim,
+            compression: None,
+            schedule: None,
+            sampler: Sampler::default(),
+            rows: Vec::new(),
+            trajectory: None,
+            steps: 0,
+        };
+        let files = Files::create(out)?;
+        drive(state, out, files, None, options, threads, monitor)
+    })
+}
+
+/// Continue the run in `dir` from its newest intact checkpoint, with the
+/// overrides `sets` (only values that do not change the state, see
+/// [`resumable_change`]). Without any checkpoint the run starts again from
+/// `dir/config.toml`.
+pub fn resume(
+    dir: &Path,
+    sets: &[String],
+    options: &Options,
+    monitor: &mut dyn Monitor,
+) -> Result<Outcome, RunError> {
+    let original = read_run_config(dir);
+    let Some(loaded) = checkpoint::newest_valid::<RunState>(dir) else {
+        let found = checkpoint::list(dir).len();
+        let text = match &original {
+            Some(Ok(text)) => text.clone(),
+            _ => {
+                return Err(RunError::NothingToResume {
+                    dir: dir.to_path_buf(),
+                    reason: if found > 0 {
+                        format!("none of its {found} checkpoints is readable and it has no config.toml")
+                    } else {
+                        "it has neither checkpoints nor config.toml".into()
+                    },
+                })
+            }
+        };
+        monitor.message(&format!(
+            "{}: no usable checkpoint ({found} unreadable); starting the run again from config.toml",
+            dir.display()
+        ));
+        set_aside(&checkpoint::list(dir), monitor)?;
+        let config = overrides::resolve(&text, sets)?;
+        return run_with(&config, dir, options, monitor);
+    };
+    for (path, why) in &loaded.skipped {
+        monitor.message(&format!(
+            "warning: skipping checkpoint {}: {why}",
+            path.display()
+        ));
+    }
+    let skipped: Vec<(u64, PathBuf)> = loaded.skipped.iter().map(|(p, _)| (0, p.clone())).collect();
+    set_aside(&skipped, monitor)?;
+    let mut state = loaded.state;
+    // The thread count is not part of the state: take it from --set or
+    // from the run's config.toml.
+    let mut base = state.config.clone();
+    if let Some(Ok(text)) = &original {
+        if let Ok(c) = toml::from_str::<Config>(text) {
+            base.run.threads = c.run.threads;
+        }
+    }
+    let base_text = toml::to_string(&base).expect("config serialises");
+    let config = overrides::resolve(&base_text, sets)?;
+    resumable_change(&state.config, &config)?;
+    let loaded_step = state.steps;
+    in_pool(config.run.threads, |threads| {
+        monitor.message(&format!(
+            "resuming {} from {} (step {loaded_step}, {}){}",
+            dir.display(),
+            loaded.path.display(),
+            describe(&state),
+            if sets.is_empty() {
+                String::new()
+            } else {
+                format!(" with {}", sets.join(" "))
+            }
+        ));
+        apply_changes(&mut state, &config);
+        write_config(dir, &config)?;
+        announce(monitor, &config, threads);
+        let files = Files::restore(dir, &state, monitor)?;
+        drive(state, dir, files, Some(loaded.path.clone()), options, threads, monitor)
+    })
+}
+
+/// Keys that may change when a run is resumed: they change how the run
+/// goes on, not the state it has reached.
+pub const RESUMABLE_KEYS: &[&str] = &[
+    "run.threads",
+    "run.strain",
+    "run.dt",
+    "run.steps_per_collision",
+    "run.max_overlap",
+    "output.sample_strain",
+    "output.average_from",
+    "checkpoint.wall_minutes",
+    "checkpoint.every_steps",
+    "checkpoint.keep",
+    "trajectory.every_strain",
+];
+
+/// Refuse a resumed configuration that differs from the checkpoint's in a
+/// key outside [`RESUMABLE_KEYS`].
+pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
+    let a = toml::Table::try_from(old).expect("config serialises");
+    let b = toml::Table::try_from(new).expect("config serialises");
+    for (section, values) in &a {
+        let (Some(values), Some(other)) = (values.as_table(), b[section].as_table()) else {
+            continue;
+        };
+        for (key, value) in values {
+            let name = format!("{section}.{key}");
+            if RESUMABLE_KEYS.contains(&name.as_str()) {
+                continue;
+            }
+            if other.get(key) != Some(value) {
+                return Err(ConfigError::OutOfRange {
+                    key: name,
+                    value: other.get(key).map(|v| v.to_string()).unwrap_or_default(),
+                    allowed: format!(
+                        "the checkpoint's value {value}: it is part of the state of the run \
+                         (start a new run to change it; on resume only {} may change)",
+                        RESUMABLE_KEYS.join(", ")
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Bring a loaded state in line with a resumed configuration.
+fn apply_changes(state: &mut RunState, config: &Config) {
+    let old = state.config.clone();
+    let new = config.normalised();
+    if old == new {
+        return;
+    }
+    let d = config.derived();
+    state.sim.dt = d.dt;
+    state.sim.max_overlap = config.run.max_overlap;
+    if let Phase::Compressing(c) = &mut state.phase {
+        if old.derived().dt != d.dt {
+            *c = Compressor::new(config, state.sim.step);
+        }
+    }
+    let reschedule = old.derived() != d || old.run.strain != new.run.strain;
+    if reschedule {
+        match state.phase {
+            Phase::Compressing(_) => {}
+            Phase::Shearing => state.schedule = Some(Schedule::new(config, &state.sim)),
+            Phase::Finished => {
+                let s = Schedule::new(config, &state.sim);
+                if s.end > state.sim.step {
+                    state.phase = Phase::Shearing;
+                    state.schedule = Some(s);
+                }
+            }
+        }
+    }
+    state.config = new;
+}
+
+/// Rename unreadable checkpoints to `*.ckpt.unreadable`: kept for
+/// inspection, out of the way of the rotation.
+fn set_aside(paths: &[(u64, PathBuf)], monitor: &mut dyn Monitor) -> Result<(), RunError> {
+    for (_, path) in paths {
+        let mut aside = path.clone().into_os_string();
+        aside.push(".unreadable");
+        std::fs::rename(path, &aside)
+            .map_err(RunError::io(format!("renaming {}", path.display())))?;
+        monitor.message(&format!("  kept as {}", PathBuf::from(aside).display()));
+    }
+    Ok(())
+}
+
+fn describe(state: &RunState) -> String {
+    match &state.phase {
+        Phase::Compressing(_) => "compressing".into(),
+        Phase::Shearing => format!("shearing, strain {:.4}", state.sim.strain),
+        Phase::Finished => format!("finished at strain {:.4}", state.sim.strain),
+    }
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce(usize) -> T + Send) -> T {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
+    pool.install(|| f(rayon::current_num_threads()))
+}
+
+fn write_config(out: &Path, config: &Config) -> Result<(), RunError> {
+    let path = out.join("config.toml");
+    write_atomic(&path, template::commented(config).as_bytes())
+        .map_err(RunError::io(format!("writing {}", path.display())))
+}
+
+fn read_run_config(dir: &Path) -> Option<std::io::Result<String>> {
+    let path = dir.join("config.toml");
+    path.exists().then(|| std::fs::read_to_string(path))
+}
+
+fn announce(monitor: &mut dyn Monitor, config: &Config, threads: usize) {
+    let d = config.derived();
+    monitor.message(&format!(
+        "{} particles, alpha = {}, mu_p = {}, I = {}: gamma_dot = {:.4e}, dt = {:.4e} (t_c = {:.4}), {} steps, {} threads",
+        config.particles.count,
+        config.particles.aspect_ratio,
+        config.contact.friction,
+        config.shear.inertial_number,
+        d.shear_rate,
+        d.dt,
+        d.collision_time,
+        d.shear_steps,
+        threads
+    ));
+    for w in config.warnings() {
+        monitor.message(&format!("warning: {w}"));
+    }
+}
+
+/// The open output files of a run.
+struct Files {
+    timeseries: csv::Writer<std::io::BufWriter<std::fs::File>>,
+    timeseries_path: PathBuf,
+    trajectory: Option<GsdWriter>,
+}
+
+impl Files {
+    fn create(out: &Path) -> Result<Self, RunError> {
+        Self::open_timeseries(out, &[])
+    }
+
+    /// Reopen the files of `state`: the time series rewritten from its
+    /// rows, the trajectory cut back to its length.
+    fn restore(dir: &Path, state: &RunState, monitor: &mut dyn Monitor) -> Result<Self, RunError> {
+        let mut files = Self::open_timeseries(dir, &state.rows)?;
+        if let Some(gsd) = &state.trajectory {
+            let path = dir.join("trajectory.gsd");
+            match GsdWriter::restore(&path, gsd.clone()) {
+                Ok(w) => files.trajectory = Some(w),
+                Err(e) => {
+                    monitor.message(&format!(
+                        "warning: cannot restore {} ({e}); starting a new trajectory",
+                        path.display()
+                    ));
+                }
+            }
+        }
+        Ok(files)
+    }
+
+    fn open_timeseries(out: &Path, rows: &[Row]) -> Result<Self, RunError> {
+        let path = out.join("timeseries.csv");
+        let io = |what: &str| RunError::io(format!("{what} {}", path.display()));
+        let mut text = csv::Writer::from_writer(Vec::new());
+        text.write_record(COLUMNS).expect("in memory");
+        for row in rows {
+            text.write_record(row.iter().map(|v| v.to_string()))
+                .expect("in memory");
+        }
+        let bytes = text.into_inner().expect("in memory");
+        write_atomic(&path, &bytes).map_err(io("writing"))?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(io("opening"))?;
+        Ok(Files {
+            timeseries: csv::Writer::from_writer(std::io::BufWriter::new(file)),
+            timeseries_path: path,
+            trajectory: None,
+        })
+    }
+
+    fn write_row(&mut self, row: &Row) -> Result<(), RunError> {
+        let path = &self.timeseries_path;
+        self.timeseries
+            .write_record(row.iter().map(|v| v.to_string()))
+            .map_err(|e| RunError::Io {
+                context: format!("writing {}", path.display()),
+                source: e.into(),
+            })?;
+        self.timeseries
+            .flush()
+            .map_err(RunError::io(format!("writing {}", path.display())))
+    }
+
+    fn write_frame(&mut self, out: &Path, state: &mut RunState) -> Result<(), RunError> {
+        let path = out.join("trajectory.gsd");
+        let io = RunError::io(format!("writing {}", path.display()));
+        let first = self.trajectory.is_none();
+        if first {
+            let w = GsdWriter::create(
+                &path,
+                &format!("rodflow {}", env!("CARGO_PKG_VERSION")),
+                trajectory::SCHEMA,
+                trajectory::SCHEMA_VERSION,
+            );
+            self.trajectory = Some(w.map_err(RunError::io(format!("creating {}", path.display())))?);
+        }
+        let w = self.trajectory.as_mut().expect("opened");
+        let first_frame = w.state().frames == 0;
+        w.write_frame(&trajectory::frame(&state.sim, &state.config, first_frame))
+            .map_err(io)?;
+        state.trajectory = Some(w.state().clone());
+        Ok(())
+    }
+
+    fn sync(&mut self) -> Result<(), RunError> {
+        self.timeseries
+            .flush()
+            .map_err(RunError::io(format!("writing {}", self.timeseries_path.display())))?;
+        if let Some(w) = &self.trajectory {
+            w.sync()
+                .map_err(RunError::io(format!("writing {}", w.path().display())))?;
+        }
+        Ok(())
+    }
+}
+
+/// Write a checkpoint of `state`.
+fn save(state: &RunState, out: &Path, files: &mut Files) -> Result<PathBuf, RunError> {
+    files.sync()?;
+    let bytes = checkpoint::encode(state, state.config.hash(), state.steps);
+    checkpoint::write(out, state.steps, &bytes, state.config.checkpoint.keep).map_err(RunError::io(
+        format!("writing a checkpoint in {}", checkpoint::folder(out).display()),
+    ))
+}
+
+/// The main loop: step, observe, checkpoint, until the run is finished.
+fn drive(
+    mut state: RunState,
+    out: &Path,
+    mut files: Files,
+    mut last_checkpoint: Option<PathBuf>,
+    options: &Options,
+    threads: usize,
+    monitor: &mut dyn Monitor,
+) -> Result<Outcome, RunError> {
+    let wall = Instant::now();
+    let segment_start = (state.sim.step, state.steps);
+    let mut shear_wall: Option<(Instant, u64)> = None;
+    let mut last_save = Instant::now();
+    if last_checkpoint.is_none() {
+        last_checkpoint = Some(save(&state, out, &mut files)?);
+    }
+    let n = state.sim.particles.len() as f64;
+    let cp = state.config.checkpoint.clone();
+    let stop = options.stop.clone().unwrap_or_default();
+
+    loop {
+        let mut force_save = false;
+        match &mut state.phase {
+            Phase::Finished => break,
+            Phase::Compressing(compressor) => {
+                step(&mut state.sim, "preparation", &last_checkpoint, out)?;
+                let done = compressor
+                    .after_step(&mut state.sim)
+                    .map_err(|e| blow_up(e, "preparation", &last_checkpoint, out, state.sim.dt))?;
+                let window_closed = done.is_none() && state.sim.step % 1000 == 0;
+                state.steps += 1;
+                if let Some(report) = done {
+                    report_compression(monitor, &report);
+                    prepare::start_shear(&mut state.sim, &state.config);
+                    state.compression = Some(report);
+                    state.schedule = Some(Schedule::new(&state.config, &state.sim));
+                    state.phase = Phase::Shearing;
+                    if state.config.trajectory.enabled {
+                        files.write_frame(out, &mut state)?;
+                    }
+                    force_save = true;
+                } else if window_closed {
+                    monitor.preparing(&state.sim);
+                }
+            }
+            Phase::Shearing => {
+                let started = *shear_wall.get_or_insert((Instant::now(), state.sim.step));
+                step(&mut state.sim, "shear", &last_checkpoint, out)?;
+                state.steps += 1;
+                state.sampler.accumulate(&state.sim);
+                let schedule = state.schedule.expect("shearing has a schedule");
+                let s = state.sim.step;
+                if schedule.sample_due(s) {
+                    state
+                        .sim
+                        .check_health()
+                        .map_err(|e| blow_up(e, "shear", &last_checkpoint, out, state.sim.dt))?;
+                    let row = state.sampler.row(&state.sim, &state.config);
+                    files.write_row(&row)?;
+                    let elapsed = started.0.elapsed().as_secs_f64();
+                    monitor.shearing(&Progress {
+                        strain: state.sim.strain,
+                        target_strain: state.config.run.strain,
+                        mu: row[column("mu")],
+                        p_yy: row[column("p_yy")],
+                        particle_steps_per_second: n * (s - started.1) as f64
+                            / elapsed.max(1e-9),
+                        elapsed,
+                    });
+                    state.rows.push(row);
+                }
+                if state.config.trajectory.enabled && schedule.frame_due(s) {
+                    files.write_frame(out, &mut state)?;
+                }
+                if s >= schedule.end {
+                    state.phase = Phase::Finished;
+                    force_save = true;
+                }
+            }
+        }
+        let interrupted = stop.load(Ordering::Relaxed);
+        let due = force_save
+            || interrupted
+            || (cp.every_steps > 0 && state.steps % cp.every_steps == 0)
+            || (cp.wall_minutes > 0.0 && last_save.elapsed().as_secs_f64() >= 60.0 * cp.wall_minutes);
+        if due {
+            last_checkpoint = Some(save(&state, out, &mut files)?);
+            last_save = Instant::now();
+        }
+        if interrupted && state.phase != Phase::Finished {
+            monitor.finished();
+            return Err(RunError::Interrupted {
+                dir: out.to_path_buf(),
+                checkpoint: last_checkpoint.unwrap_or_default(),
+                progress: describe(&state),
+            });
+        }
+    }
+    files.sync()?;
+    monitor.finished();
+
+    let config = &state.config;
+    let sim = &state.sim;
+    let averaged_from = config.output.average_from * config.run.strain;
+    let mut summary = summary::averages(&state.rows, averaged_from);
+    let (shear_wall_s, shear_steps) = shear_wall
+        .map(|(t, s0)| (t.elapsed().as_secs_f64(), sim.step - s0))
+        .unwrap_or((0.0, 0));
+    let rate = n * shear_steps as f64 / shear_wall_s.max(1e-9);
+    let compression = state.compression.unwrap_or(Compression {
+        steps: 0,
+        time: 0.0,
+        converged: false,
+        pressure: f64::NAN,
+        volume_fraction: f64::NAN,
+    });
+    let d = config.derived();
+    summary.insert(
+        "run".into(),
+        json!({
+            "particles": sim.particles.len(),
+            "steps": sim.step,
+            "strain": sim.strain,
+            "averaged_from_strain": averaged_from,
+            "shear_rate": d.shear_rate,
+            "dt": sim.dt,
+            "threads": threads,
+            "preparation_steps": compression.steps,
+            "preparation_converged": compression.converged,
+            "neighbour_builds": sim.neighbours.builds,
+            "lost_contacts": sim.neighbours.lost_contacts,
+            "config_hash": format!("{:016x}", config.hash()),
+            "this_session": {
+                "started_at_shear_step": segment_start.0,
+                "started_at_total_step": segment_start.1,
+                "shear_steps": shear_steps,
+                "shear_wall_time_s": shear_wall_s,
+                "wall_time_s": wall.elapsed().as_secs_f64(),
+                "stage_seconds": sim.timers,
+            },
+        }),
+    );
+    summary.insert("particle_steps_per_second".into(), json!(rate));
+    let summary = serde_json::Value::Object(summary);
+    let summary_path = out.join("summary.json");
+    let mut text = serde_json::to_string_pretty(&summary).expect("json");
+    text.push('\n');
+    write_atomic(&summary_path, text.as_bytes())
+        .map_err(RunError::io(format!("writing {}", summary_path.display())))?;
+    Ok(Outcome {
+        rows: state.rows,
+        summary,
+        simulation: state.sim,
+    })
+}
+
+/// One step, with a blow-up turned into a diagnosis.
+fn step(
+    sim: &mut Simulation,
+    phase: &'static str,
+    last: &Option<PathBuf>,
+    out: &Path,
+) -> Result<(), RunError> {
+    let dt = sim.dt;
+    sim.step().map_err(|e| blow_up(e, phase, last, out, dt))
+}
+
+fn blow_up(
+    error: crate::error::SimError,
+    phase: &'static str,
+    last: &Option<PathBuf>,
+    out: &Path,
+    dt: f64,
+) -> RunError {
+    RunError::BlowUp {
+        source: error,
+        phase,
+        checkpoint: last.clone(),
+        dir: out.to_path_buf(),
+        suggested_dt: 0.5 * dt,
+    }
+}
+
+/// Index of a time-series column.
+fn column(name: &str) -> usize {
+    COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .expect("known column")
+}
+
+fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
+    let mut text = format!(
+        "prepared in {} steps: phi = {:.4}, p = {:.4e}",
+        c.steps, c.volume_fraction, c.pressure
+    );
+    if !c.converged {
+        text.push_str(
+            " (did not meet the stability tolerances within preparation.max_time; shearing anyway)",
+        );
+    }
+    monitor.message(&text);
+}

@@ -1,0 +1,72 @@
+//! The state of a run between two steps: everything a checkpoint holds.
+//!
+//! A [`RunState`] is the simulation plus the run's own bookkeeping: the
+//! phase (compression with its resumable [`Compressor`], shear, finished),
+//! the output schedule, the time-series accumulator and rows, the
+//! trajectory writer's file state and the step counter. Wall-clock data
+//! are deliberately absent, so the checkpoints of one run are the same
+//! bytes however often it was interrupted and on however many threads.
+
+use crate::config::Config;
+use crate::io::gsd::GsdState;
+use crate::observe::{Row, Sampler};
+use crate::prepare::{Compression, Compressor};
+use crate::sim::Simulation;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Phase {
+    Compressing(Compressor),
+    Shearing,
+    Finished,
+}
+
+/// When the shear phase writes rows and frames, in shear steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Schedule {
+    /// Step from which the intervals are counted.
+    pub start: u64,
+    pub sample_steps: u64,
+    pub trajectory_steps: u64,
+    /// Last step of the run.
+    pub end: u64,
+}
+
+impl Schedule {
+    /// The schedule from the simulation's current step and strain to
+    /// `run.strain`.
+    pub fn new(config: &Config, sim: &Simulation) -> Self {
+        let d = config.derived();
+        let steps_per_strain = 1.0 / (d.shear_rate * d.dt);
+        let left = ((config.run.strain - sim.strain) * steps_per_strain).ceil();
+        Schedule {
+            start: sim.step,
+            sample_steps: d.sample_steps,
+            trajectory_steps: d.trajectory_steps,
+            end: sim.step + left.max(0.0) as u64,
+        }
+    }
+
+    pub fn sample_due(&self, step: u64) -> bool {
+        (step - self.start) % self.sample_steps == 0 || step == self.end
+    }
+
+    pub fn frame_due(&self, step: u64) -> bool {
+        (step - self.start) % self.trajectory_steps == 0
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunState {
+    /// The configuration, [`Config::normalised`].
+    pub config: Config,
+    pub phase: Phase,
+    pub sim: Simulation,
+    pub compression: Option<Compression>,
+    pub schedule: Option<Schedule>,
+    pub sampler: Sampler,
+    pub rows: Vec<Row>,
+    pub trajectory: Option<GsdState>,
+    /// Steps taken since the placement (compression and shear).
+    pub steps: u64,
+}
