@@ -30,8 +30,8 @@ pub enum SimError {
     Neighbour(#[from] crate::neighbour::verlet::NeighbourError),
     #[error(
         "blow-up at step {step}: the {what} of particle {particle} is not finite; \
-         the time step is probably too long for the stiffness (dt = t_c / {steps_per_collision:.1}; \
-         the default is t_c / 50)"
+         the time step is probably too long for the stiffness (a collision of this particle \
+         lasts {steps_per_collision:.1} steps; the default resolves every collision by at least 50)"
     )]
     NonFinite {
         step: u64,
@@ -42,7 +42,8 @@ pub enum SimError {
     #[error(
         "blow-up at step {step}: particle {particle} moved {distance:.3e} relative to the mean flow \
          in one step (speed {speed:.3e}), more than the neighbour skin {skin}; the time step is \
-         probably too long for the stiffness (dt = t_c / {steps_per_collision:.1}; the default is t_c / 50)"
+         probably too long for the stiffness (a collision of this particle lasts \
+         {steps_per_collision:.1} steps; the default resolves every collision by at least 50)"
     )]
     Displacement {
         step: u64,
@@ -55,7 +56,8 @@ pub enum SimError {
     #[error(
         "blow-up at step {step}: particles {} and {} overlap by {overlap:.3} of the smaller diameter, \
          more than run.max_overlap = {limit}; the time step is too long for the stiffness \
-         (dt = t_c / {steps_per_collision:.1}; the default is t_c / 50) or the pressure too high for it",
+         (their collision lasts {steps_per_collision:.1} steps; the default resolves every \
+         collision by at least 50) or the pressure too high for it",
         particles.0, particles.1
     )]
     Overlap {

@@ -1,33 +1,101 @@
-//! Bad configurations are refused with a message naming the key and the
-//! allowed range. Each file in `tests/configs/bad/` carries the expected
-//! message in a `# expect:` comment beside the bad line.
+//! Bad configurations are refused with a message naming the key, the bad
+//! value and the allowed range. Each file in `tests/configs/bad/` carries
+//! the expected message in a `# expect:` comment on the bad line; the
+//! library must give that message, and `rodflow run FILE` must show it with
+//! the file name and the line, without panicking.
 
 use rodflow::Config;
+use std::path::Path;
+use std::process::Command;
+
+/// `(path, text, expected message, 1-based line of the expect comment)`.
+fn bad_cases() -> Vec<(std::path::PathBuf, String, String, usize)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/configs/bad");
+    let mut cases: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|entry| {
+            let path = entry.unwrap().path();
+            let text = std::fs::read_to_string(&path).unwrap();
+            let (line, expect) = text
+                .lines()
+                .enumerate()
+                .find_map(|(k, l)| l.split_once("# expect:").map(|(_, e)| (k + 1, e.trim())))
+                .unwrap_or_else(|| panic!("{}: no `# expect:` comment", path.display()));
+            let expect = expect.to_string();
+            (path, text, expect, line)
+        })
+        .collect();
+    cases.sort();
+    cases
+}
+
+/// Collapse the box drawing and line wrapping of a rendered diagnostic.
+fn flat(text: &str) -> String {
+    text.replace(['│', '×', '·', '╭', '╰', '─', '┬', '┴'], " ")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
 
 #[test]
 fn every_bad_config_is_refused_with_its_message() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/configs/bad");
-    let mut n = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let path = entry.unwrap().path();
-        let text = std::fs::read_to_string(&path).unwrap();
-        let expect = text
-            .split("# expect:")
-            .nth(1)
-            .expect("an expect comment")
-            .trim();
-        let expect = expect.lines().next().unwrap().trim();
-        let err = Config::from_toml(&text)
+    let cases = bad_cases();
+    for (path, text, expect, _) in &cases {
+        let err = Config::from_toml(text)
             .expect_err(&format!("{} must be refused", path.display()))
             .to_string();
         assert!(
-            err.contains(expect),
+            err.contains(expect.as_str()),
             "{}: got `{err}`, expected `{expect}`",
             path.display()
         );
-        n += 1;
     }
-    assert!(n >= 10);
+    assert!(cases.len() >= 20, "{} cases", cases.len());
+}
+
+#[test]
+fn the_command_line_shows_the_message_at_the_bad_line() {
+    let out = tempfile::tempdir().unwrap();
+    for (path, _, expect, line) in bad_cases() {
+        let run = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(out.path().join("never"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "{}: {stderr}", path.display());
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        let name = path.display().to_string();
+        assert!(
+            stderr.contains(&format!("{name}:{line}:")),
+            "{}: the diagnostic does not point at line {line}:\n{stderr}",
+            path.display()
+        );
+        assert!(
+            flat(&stderr).contains(&flat(&expect)),
+            "{}: `{expect}` missing from\n{stderr}",
+            path.display()
+        );
+    }
+    assert!(!out.path().join("never").exists(), "nothing may be written");
+}
+
+#[test]
+fn overrides_are_checked_like_the_file() {
+    let run = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+        .args(["run", "--set", "run.strain=2", "--set", "contact.friction=-1"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("command line"), "{stderr}");
+    assert!(stderr.contains("--set contact.friction=-1"), "{stderr}");
+    assert!(
+        flat(&stderr).contains("`contact.friction` = -1 is out of range: allowed is mu_p >= 0"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -37,6 +105,7 @@ fn good_configs_are_accepted() {
         "[particles]\naspect_ratio = 1.0\n",
         "[particles]\ncount = 4000\naspect_ratio = 3.0\n[contact]\nfriction = 0.0\n",
         "[shear]\ninertial_number = 0.001\n[run]\nthreads = 1\nseed = 42\n",
+        "[trajectory]\nenabled = false\n[checkpoint]\nwall_minutes = 0\nevery_steps = 1000\n",
         &rodflow::config::template::default_toml(),
     ] {
         Config::from_toml(text).unwrap_or_else(|e| panic!("`{text}` refused: {e}"));

@@ -61,7 +61,11 @@ pub fn report(error: &ConfigError, source: &Source) -> Report {
             in_file(d)
         }
         ConfigError::OutOfRange { key, allowed, .. } => {
-            let label = format!("allowed: {allowed}");
+            let label = if allowed.len() <= 60 {
+                format!("allowed: {allowed}")
+            } else {
+                "out of range".to_string()
+            };
             // The last --set of this key wins, so it is the one to blame.
             let from_set = source
                 .sets

@@ -197,11 +197,12 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
             get("p_yy") / p, err("p_yy") / p,
             get("phi"), get("z")
         );
-        eprintln!(
-            "{:.3e} particle-steps per second; outputs in {}",
-            s["particle_steps_per_second"].as_f64().unwrap_or(0.0),
-            out.display()
-        );
+        let rate = s["particle_steps_per_second"].as_f64().unwrap_or(0.0);
+        if rate > 0.0 {
+            eprintln!("{rate:.3e} particle-steps per second; outputs in {}", out.display());
+        } else {
+            eprintln!("outputs in {}", out.display());
+        }
     }
     println!("{}", out.display());
     Ok(())

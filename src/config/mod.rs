@@ -569,8 +569,8 @@ impl Config {
             value: p.count.to_string(),
             allowed: format!(
                 "enough particles for a box wider than two particle lengths: the narrowest side \
-                 would be about {side:.2} d, not more than 2 (longest rod {longest:.2} + skin {}) = \
-                 {cutoff:.2} d; use count >= {} or a box closer to cubic",
+                 would be about {side:.2} d, not wider than twice (longest rod {longest:.2} + \
+                 skin {}) = {cutoff:.2} d; use count >= {} or a box closer to cubic",
                 self.neighbour.skin,
                 needed.ceil() as u64 + 1
             ),

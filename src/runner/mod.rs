@@ -193,6 +193,13 @@ pub fn resume(
             }
         ));
         apply_changes(&mut state, &config);
+        if state.phase == Phase::Finished {
+            monitor.message(&format!(
+                "the run is finished at strain {:.4}; extend it with --set run.strain=... \
+                 (summary.json is written again)",
+                state.sim.strain
+            ));
+        }
         write_config(dir, &config)?;
         announce(monitor, &config, threads);
         let files = Files::restore(dir, &state, monitor)?;
