@@ -232,10 +232,7 @@ impl Compressor {
         }
         sim.check_health()?;
         let w = self.window as f64;
-        let (p_mean, ke_mean) = (
-            self.p_sum / w,
-            self.ke_sum / w / sim.particles.len() as f64,
-        );
+        let (p_mean, ke_mean) = (self.p_sum / w, self.ke_sum / w / sim.particles.len() as f64);
         (self.p_sum, self.ke_sum, self.in_window) = (0.0, 0.0, 0);
         let converged = sim.barostat.fast_compression.is_none()
             && (p_mean / self.target - 1.0).abs() < self.pressure_tolerance

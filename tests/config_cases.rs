@@ -85,7 +85,13 @@ fn the_command_line_shows_the_message_at_the_bad_line() {
 #[test]
 fn overrides_are_checked_like_the_file() {
     let run = Command::new(env!("CARGO_BIN_EXE_rodflow"))
-        .args(["run", "--set", "run.strain=2", "--set", "contact.friction=-1"])
+        .args([
+            "run",
+            "--set",
+            "run.strain=2",
+            "--set",
+            "contact.friction=-1",
+        ])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);

@@ -85,7 +85,7 @@ fn rods_at_high_shear_rate() {
 fn long_rods_in_a_narrow_box() {
     // alpha = 5 in a box about 2.2 rod lengths wide.
     check(
-        "[particles]\ncount = 300\naspect_ratio = 5.0\n[shear]\ninertial_number = 0.3\n[box]\nlx_over_ly = 1.0\n",
+        "[particles]\ncount = 320\naspect_ratio = 5.0\n[shear]\ninertial_number = 0.3\n[box]\nlx_over_ly = 1.0\n",
         1500,
     );
 }

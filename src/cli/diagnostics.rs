@@ -46,8 +46,10 @@ pub fn report(error: &ConfigError, source: &Source) -> Report {
         Report::new(diag).with_source_code(NamedSource::new("command line", line.clone()))
     };
     let in_file = |diag: MietteDiagnostic| {
-        Report::new(diag)
-            .with_source_code(NamedSource::new(source.name.clone(), source.text.to_string()))
+        Report::new(diag).with_source_code(NamedSource::new(
+            source.name.clone(),
+            source.text.to_string(),
+        ))
     };
     match error {
         ConfigError::Parse {
@@ -136,7 +138,10 @@ mod tests {
 
     #[test]
     fn bad_override_points_at_the_argument() {
-        let sets = vec!["run.strain=5".to_string(), "contact.restitution=2".to_string()];
+        let sets = vec![
+            "run.strain=5".to_string(),
+            "contact.restitution=2".to_string(),
+        ];
         let out = shown("", &sets);
         assert!(out.contains("command line"), "{out}");
         assert!(out.contains("--set contact.restitution=2"), "{out}");

@@ -199,7 +199,10 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
         );
         let rate = s["particle_steps_per_second"].as_f64().unwrap_or(0.0);
         if rate > 0.0 {
-            eprintln!("{rate:.3e} particle-steps per second; outputs in {}", out.display());
+            eprintln!(
+                "{rate:.3e} particle-steps per second; outputs in {}",
+                out.display()
+            );
         } else {
             eprintln!("outputs in {}", out.display());
         }
@@ -220,8 +223,8 @@ fn snapshot(from: &Path, out: Option<PathBuf>) -> Result<(), Failure> {
         let bytes = std::fs::read(from)
             .into_diagnostic()
             .map_err(|e| e.wrap_err(format!("reading {}", from.display())))?;
-        let (_, state) = checkpoint::decode(&bytes)
-            .map_err(|e| miette!("{}: {e}", from.display()))?;
+        let (_, state) =
+            checkpoint::decode(&bytes).map_err(|e| miette!("{}: {e}", from.display()))?;
         (from.to_path_buf(), state)
     };
     let out = out.unwrap_or_else(|| {
@@ -237,11 +240,7 @@ fn snapshot(from: &Path, out: Option<PathBuf>) -> Result<(), Failure> {
 }
 
 /// One frame of `sim` as a GSD file.
-pub fn write_snapshot(
-    sim: &crate::Simulation,
-    config: &Config,
-    out: &Path,
-) -> std::io::Result<()> {
+pub fn write_snapshot(sim: &crate::Simulation, config: &Config, out: &Path) -> std::io::Result<()> {
     // Written beside the target and renamed: never a half-written file.
     let mut tmp = out.as_os_str().to_owned();
     tmp.push(".partial");

@@ -58,7 +58,7 @@ fn hms(s: f64) -> String {
 
 impl Monitor for Terminal {
     fn message(&mut self, text: &str) {
-        if self.quiet {
+        if self.quiet && !text.starts_with("warning") {
             return;
         }
         match &self.bar {

@@ -548,10 +548,11 @@ impl Config {
 
     /// The compressed box must be wider than twice the neighbour cutoff
     /// (`2 (l_max + skin)`, `l_max` the longest rod) or the minimum image is
-    /// not unique. Estimated before the run at a volume fraction of 0.7,
-    /// denser than any sheared packing.
+    /// not unique. Estimated before the run at the random close packing
+    /// fraction 0.64; a packing that ends denser than that is still stopped
+    /// by the neighbour list's own check, with the same advice.
     fn check_box_size(&self) -> Result<(), ConfigError> {
-        const PHI_MAX: f64 = 0.7;
+        const PHI_MAX: f64 = 0.64;
         let p = &self.particles;
         let mean_volume = Spherocylinder::new(p.diameter, p.aspect_ratio, p.density).volume()
             * (1.0 + 3.0 * p.polydispersity.powi(2));

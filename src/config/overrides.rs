@@ -43,9 +43,7 @@ pub fn locate(text: &str, key: &str) -> Option<std::ops::Range<usize>> {
     let toml::de::DeValue::Table(table) = table.get_ref() else {
         return None;
     };
-    let (_, value) = table
-        .iter()
-        .find(|(k, _)| k.get_ref().as_ref() == name)?;
+    let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
     Some(value.span())
 }
 
@@ -84,11 +82,11 @@ mod tests {
     fn overrides_replace_file_values() {
         let c = resolve(
             "[contact]\nfriction = 0.1\n",
-            &["contact.friction=0.7".into(), "particles.count=50".into()],
+            &["contact.friction=0.7".into(), "particles.count=100".into()],
         )
         .unwrap();
         assert_eq!(c.contact.friction, 0.7);
-        assert_eq!(c.particles.count, 50);
+        assert_eq!(c.particles.count, 100);
     }
 
     #[test]

@@ -69,7 +69,14 @@ pub fn drift(
             *w = omega_from(*l, *e, *ip, *it);
             domain.wrap(x, v);
             let moved = du.length() + h * (*e - e_old).length();
-            (if moved.is_finite() { moved } else { f64::INFINITY }, k)
+            (
+                if moved.is_finite() {
+                    moved
+                } else {
+                    f64::INFINITY
+                },
+                k,
+            )
         })
         .reduce(
             || (0.0, usize::MAX),

@@ -101,7 +101,8 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<(Header, T), Checkpoi
     if crc32(payload) != crc {
         return Err(CheckpointError::Checksum);
     }
-    let state = postcard::from_bytes(payload).map_err(|e| CheckpointError::Decode(e.to_string()))?;
+    let state =
+        postcard::from_bytes(payload).map_err(|e| CheckpointError::Decode(e.to_string()))?;
     let header = Header {
         format_version,
         config_hash,
@@ -191,7 +192,11 @@ pub fn crc32(bytes: &[u8]) -> u32 {
             let mut c = i as u32;
             let mut k = 0;
             while k < 8 {
-                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
                 k += 1;
             }
             t[i] = c;

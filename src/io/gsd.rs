@@ -76,15 +76,30 @@ pub struct Chunk {
 
 impl Chunk {
     pub fn f32(name: &str, m: u32, values: impl IntoIterator<Item = f32>) -> Self {
-        Self::from_bytes(name, GsdType::F32, m, values.into_iter().flat_map(f32::to_le_bytes))
+        Self::from_bytes(
+            name,
+            GsdType::F32,
+            m,
+            values.into_iter().flat_map(f32::to_le_bytes),
+        )
     }
 
     pub fn u32(name: &str, m: u32, values: impl IntoIterator<Item = u32>) -> Self {
-        Self::from_bytes(name, GsdType::U32, m, values.into_iter().flat_map(u32::to_le_bytes))
+        Self::from_bytes(
+            name,
+            GsdType::U32,
+            m,
+            values.into_iter().flat_map(u32::to_le_bytes),
+        )
     }
 
     pub fn u64(name: &str, values: impl IntoIterator<Item = u64>) -> Self {
-        Self::from_bytes(name, GsdType::U64, 1, values.into_iter().flat_map(u64::to_le_bytes))
+        Self::from_bytes(
+            name,
+            GsdType::U64,
+            1,
+            values.into_iter().flat_map(u64::to_le_bytes),
+        )
     }
 
     pub fn u8(name: &str, values: impl IntoIterator<Item = u8>) -> Self {
@@ -318,8 +333,7 @@ impl GsdWriter {
         let new_names: Vec<&str> = {
             let mut v: Vec<&str> = Vec::new();
             for c in chunks {
-                if !self.state.names.iter().any(|n| n == &c.name) && !v.contains(&c.name.as_str())
-                {
+                if !self.state.names.iter().any(|n| n == &c.name) && !v.contains(&c.name.as_str()) {
                     v.push(&c.name);
                 }
             }
@@ -465,7 +479,10 @@ impl GsdFile {
     /// The chunk `name` of `frame`: `(type, N, M, bytes)`.
     pub fn chunk(&self, frame: u64, name: &str) -> Option<(GsdType, u64, u32, &[u8])> {
         let id = self.names.iter().position(|n| n == name)? as u16;
-        let e = self.entries.iter().find(|e| e.frame == frame && e.id == id)?;
+        let e = self
+            .entries
+            .iter()
+            .find(|e| e.frame == frame && e.id == id)?;
         let kind = GsdType::from_id(e.kind)?;
         let len = e.n as usize * e.m as usize * kind.size();
         let start = e.location as usize;

@@ -20,7 +20,9 @@
 //!   `log/particles/velocity_fluctuation`: `v - gamma_dot y x`;
 //!   `log/particles/angular_velocity`: world frame;
 //!   `log/particles/contacts`: number of touching neighbours (uint32);
-//! - `configuration/step`: shear step (0 at the start of shear).
+//! - `configuration/step`: shear step (0 at the start of shear); frames
+//!   every `trajectory.every_strain` from the start of shear and one of the
+//!   final state.
 //!
 //! Single precision, as HOOMD schema 1.4 readers expect.
 

@@ -144,7 +144,9 @@ pub fn resume(
                 return Err(RunError::NothingToResume {
                     dir: dir.to_path_buf(),
                     reason: if found > 0 {
-                        format!("none of its {found} checkpoints is readable and it has no config.toml")
+                        format!(
+                            "none of its {found} checkpoints is readable and it has no config.toml"
+                        )
                     } else {
                         "it has neither checkpoints nor config.toml".into()
                     },
@@ -203,7 +205,15 @@ pub fn resume(
         write_config(dir, &config)?;
         announce(monitor, &config, threads);
         let files = Files::restore(dir, &state, monitor)?;
-        drive(state, dir, files, Some(loaded.path.clone()), options, threads, monitor)
+        drive(
+            state,
+            dir,
+            files,
+            Some(loaded.path.clone()),
+            options,
+            threads,
+            monitor,
+        )
     })
 }
 
@@ -421,7 +431,8 @@ impl Files {
                 trajectory::SCHEMA,
                 trajectory::SCHEMA_VERSION,
             );
-            self.trajectory = Some(w.map_err(RunError::io(format!("creating {}", path.display())))?);
+            self.trajectory =
+                Some(w.map_err(RunError::io(format!("creating {}", path.display())))?);
         }
         let w = self.trajectory.as_mut().expect("opened");
         let first_frame = w.state().frames == 0;
@@ -432,9 +443,10 @@ impl Files {
     }
 
     fn sync(&mut self) -> Result<(), RunError> {
-        self.timeseries
-            .flush()
-            .map_err(RunError::io(format!("writing {}", self.timeseries_path.display())))?;
+        self.timeseries.flush().map_err(RunError::io(format!(
+            "writing {}",
+            self.timeseries_path.display()
+        )))?;
         if let Some(w) = &self.trajectory {
             w.sync()
                 .map_err(RunError::io(format!("writing {}", w.path().display())))?;
@@ -448,7 +460,10 @@ fn save(state: &RunState, out: &Path, files: &mut Files) -> Result<PathBuf, RunE
     files.sync()?;
     let bytes = checkpoint::encode(state, state.config.hash(), state.steps);
     checkpoint::write(out, state.steps, &bytes, state.config.checkpoint.keep).map_err(RunError::io(
-        format!("writing a checkpoint in {}", checkpoint::folder(out).display()),
+        format!(
+            "writing a checkpoint in {}",
+            checkpoint::folder(out).display()
+        ),
     ))
 }
 
@@ -518,13 +533,13 @@ fn drive(
                         target_strain: state.config.run.strain,
                         mu: row[column("mu")],
                         p_yy: row[column("p_yy")],
-                        particle_steps_per_second: n * (s - started.1) as f64
-                            / elapsed.max(1e-9),
+                        particle_steps_per_second: n * (s - started.1) as f64 / elapsed.max(1e-9),
                         elapsed,
                     });
                     state.rows.push(row);
                 }
-                if state.config.trajectory.enabled && schedule.frame_due(s) {
+                // Frames on the schedule, and the final state.
+                if state.config.trajectory.enabled && (schedule.frame_due(s) || s >= schedule.end) {
                     files.write_frame(out, &mut state)?;
                 }
                 if s >= schedule.end {
@@ -537,7 +552,8 @@ fn drive(
         let due = force_save
             || interrupted
             || (cp.every_steps > 0 && state.steps % cp.every_steps == 0)
-            || (cp.wall_minutes > 0.0 && last_save.elapsed().as_secs_f64() >= 60.0 * cp.wall_minutes);
+            || (cp.wall_minutes > 0.0
+                && last_save.elapsed().as_secs_f64() >= 60.0 * cp.wall_minutes);
         if due {
             last_checkpoint = Some(save(&state, out, &mut files)?);
             last_save = Instant::now();

@@ -1,0 +1,96 @@
+//! A time step too long for the stiffness is stopped with a diagnosis that
+//! names the step, the particles and the likely cause, and the last good
+//! checkpoint resumes with a corrected `run.dt`.
+
+use rodflow::error::{RunError, SimError};
+use rodflow::runner::{resume, run, Options, Silent};
+use rodflow::Config;
+
+#[test]
+fn a_too_long_time_step_is_diagnosed_and_the_run_resumes_with_a_shorter_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    // Four steps per collision: accepted (with a warning), unstable once dense.
+    let cfg = Config::from_toml(
+        "[particles]\ncount = 200\n[shear]\ninertial_number = 0.3\n\
+         [run]\nstrain = 1.0\nsteps_per_collision = 4\n\
+         [checkpoint]\nevery_steps = 500\n",
+    )
+    .unwrap();
+    assert!(
+        !cfg.warnings().is_empty(),
+        "a short step must be warned about"
+    );
+    let err = run(&cfg, &out, &mut Silent).expect_err("must blow up");
+    let text = err.to_string();
+    let RunError::BlowUp {
+        source, checkpoint, ..
+    } = &err
+    else {
+        panic!("not a blow-up: {text}");
+    };
+    assert!(
+        matches!(
+            source,
+            SimError::Overlap { .. } | SimError::Displacement { .. } | SimError::NonFinite { .. }
+        ),
+        "{text}"
+    );
+    assert!(text.contains("blow-up at step"), "{text}");
+    assert!(
+        text.contains("time step is") || text.contains("time step may"),
+        "{text}"
+    );
+    assert!(text.contains("rodflow resume"), "{text}");
+    assert!(text.contains("--set run.dt="), "{text}");
+    let checkpoint = checkpoint.clone().expect("a good checkpoint");
+    assert!(checkpoint.exists());
+
+    let dt = cfg.derived().collision_time / 50.0;
+    let outcome = resume(
+        &out,
+        &[format!("run.dt={dt}")],
+        &Options::default(),
+        &mut Silent,
+    )
+    .expect("resumes with a shorter time step");
+    let sim = &outcome.simulation;
+    assert!((sim.strain - 1.0).abs() < 1e-3, "strain {}", sim.strain);
+    assert_eq!(sim.dt, dt);
+    sim.check_health().unwrap();
+    let mu = outcome.summary["mu"]["mean"].as_f64().unwrap();
+    assert!(mu > 0.2 && mu < 1.0, "mu = {mu}");
+}
+
+#[test]
+fn the_state_may_not_change_on_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let cfg = Config::from_toml(
+        "[particles]\ncount = 150\n[shear]\ninertial_number = 0.3\n[run]\nstrain = 0.2\n",
+    )
+    .unwrap();
+    run(&cfg, &out, &mut Silent).unwrap();
+    let err = resume(
+        &out,
+        &["contact.friction=0.1".into()],
+        &Options::default(),
+        &mut Silent,
+    )
+    .expect_err("friction is part of the state");
+    let text = err.to_string();
+    assert!(text.contains("`contact.friction`"), "{text}");
+    assert!(text.contains("part of the state"), "{text}");
+    // A finished run can be extended.
+    let longer = resume(
+        &out,
+        &["run.strain=0.3".into()],
+        &Options::default(),
+        &mut Silent,
+    )
+    .unwrap();
+    assert!((longer.simulation.strain - 0.3).abs() < 1e-3);
+    // And a fresh run refuses to overwrite it.
+    let err = run(&cfg, &out, &mut Silent).expect_err("directory in use");
+    assert!(err.to_string().contains("already holds a run"), "{err}");
+}
