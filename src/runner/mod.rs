@@ -612,8 +612,22 @@ fn drive(
         }),
     );
     summary.insert("particle_steps_per_second".into(), json!(rate));
-    let summary = serde_json::Value::Object(summary);
     let summary_path = out.join("summary.json");
+    if shear_steps == 0 {
+        // Nothing was sheared in this session (a finished run resumed):
+        // keep the timing of the session that did the work.
+        let old: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        if let Some(old) = old {
+            summary.insert(
+                "particle_steps_per_second".into(),
+                old["particle_steps_per_second"].clone(),
+            );
+            summary["run"]["this_session"] = old["run"]["this_session"].clone();
+        }
+    }
+    let summary = serde_json::Value::Object(summary);
     let mut text = serde_json::to_string_pretty(&summary).expect("json");
     text.push('\n');
     write_atomic(&summary_path, text.as_bytes())
