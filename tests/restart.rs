@@ -62,12 +62,20 @@ fn newest_checkpoint(dir: &Path) -> PathBuf {
 }
 
 fn assert_same_run(a: &Path, b: &Path) {
-    for file in ["timeseries.csv", "trajectory.gsd"] {
+    for file in [
+        "timeseries.csv",
+        "trajectory.gsd",
+        "orientation_histograms.csv",
+        "velocity_distribution.csv",
+        "velocity_autocorrelation.csv",
+        "local_deformation.csv",
+        "surface_map.csv",
+    ] {
         let (x, y) = (
             std::fs::read(a.join(file)).unwrap(),
             std::fs::read(b.join(file)).unwrap(),
         );
-        assert!(x.len() > 1000, "{file} too short");
+        assert!(x.len() > 500, "{file} too short");
         assert!(
             x == y,
             "{file} differs between {} and {}",

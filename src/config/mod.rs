@@ -25,6 +25,10 @@ pub struct Config {
     pub output: OutputConfig,
     pub checkpoint: CheckpointConfig,
     pub trajectory: TrajectoryConfig,
+    pub orientation: OrientationConfig,
+    pub velocity: VelocityConfig,
+    pub deformation: DeformationConfig,
+    pub surface: SurfaceConfig,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -167,14 +171,122 @@ impl Default for RunConfig {
 #[serde(default, deny_unknown_fields)]
 pub struct OutputConfig {
     pub sample_strain: f64,
+    /// How the start-up transient is found.
+    pub transient: Transient,
+    /// With `transient = "fixed"`: fraction of the run after which averages start.
     pub average_from: f64,
+    /// Strain per block of the distribution accumulators.
+    pub block_strain: f64,
 }
 
 impl Default for OutputConfig {
     fn default() -> Self {
         Self {
             sample_strain: 0.01,
+            transient: Transient::Auto,
             average_from: 0.5,
+            block_strain: 1.0,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transient {
+    /// MSER-5 on the main time series (`observe::steady`).
+    Auto,
+    /// From `output.average_from` of the run.
+    Fixed,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OrientationConfig {
+    pub enabled: bool,
+    pub every_strain: f64,
+    pub bins: usize,
+}
+
+impl Default for OrientationConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            every_strain: 0.05,
+            bins: 36,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VelocityConfig {
+    pub enabled: bool,
+    pub every_strain: f64,
+    pub bins: usize,
+    /// Histogram range in units of the rms velocity fluctuation.
+    pub range: f64,
+    /// Longest lag of the autocorrelation, in strain.
+    pub acf_window: f64,
+    /// Strain between two autocorrelation frames.
+    pub acf_interval: f64,
+}
+
+impl Default for VelocityConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            every_strain: 0.05,
+            bins: 80,
+            range: 8.0,
+            acf_window: 2.0,
+            acf_interval: 0.02,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DeformationConfig {
+    pub enabled: bool,
+    pub every_strain: f64,
+    /// Region size over the largest box side.
+    pub region_fraction: f64,
+    pub bins: usize,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Default for DeformationConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            every_strain: 0.05,
+            region_fraction: 0.25,
+            bins: 120,
+            min: -5.0,
+            max: 6.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SurfaceConfig {
+    pub enabled: bool,
+    pub every_strain: f64,
+    pub belt_rings: usize,
+    pub cap_zones: usize,
+    pub sectors: usize,
+}
+
+impl Default for SurfaceConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            every_strain: 0.01,
+            belt_rings: 8,
+            cap_zones: 6,
+            sectors: 12,
         }
     }
 }
@@ -542,6 +654,62 @@ impl Config {
             "trajectory.size_bins",
             t.size_bins,
             "1 <= bins <= 256",
+        )?;
+        check(
+            o.block_strain > 0.0 && o.block_strain.is_finite(),
+            "output.block_strain",
+            o.block_strain,
+            "a positive strain",
+        )?;
+        for (key, v) in [
+            ("orientation.every_strain", self.orientation.every_strain),
+            ("velocity.every_strain", self.velocity.every_strain),
+            ("deformation.every_strain", self.deformation.every_strain),
+            ("surface.every_strain", self.surface.every_strain),
+            ("velocity.acf_interval", self.velocity.acf_interval),
+        ] {
+            check(
+                v > 0.0 && v.is_finite(),
+                key,
+                v,
+                "a positive strain interval (switch the observer off with enabled = false)",
+            )?;
+        }
+        for (key, v) in [
+            ("orientation.bins", self.orientation.bins),
+            ("velocity.bins", self.velocity.bins),
+            ("deformation.bins", self.deformation.bins),
+            ("surface.belt_rings", self.surface.belt_rings),
+            ("surface.cap_zones", self.surface.cap_zones),
+            ("surface.sectors", self.surface.sectors),
+        ] {
+            check(v >= 1 && v <= 10_000, key, v, "1 <= n <= 10000")?;
+        }
+        let v = &self.velocity;
+        check(
+            v.range > 0.0 && v.range.is_finite(),
+            "velocity.range",
+            v.range,
+            "a positive number of rms",
+        )?;
+        check(
+            v.acf_window >= v.acf_interval && v.acf_window / v.acf_interval <= 10_000.0,
+            "velocity.acf_window",
+            v.acf_window,
+            "acf_interval <= window <= 10000 acf_interval",
+        )?;
+        let g = &self.deformation;
+        check(
+            g.region_fraction > 0.0 && g.region_fraction <= 1.0,
+            "deformation.region_fraction",
+            g.region_fraction,
+            "0 < fraction <= 1 of the largest box side",
+        )?;
+        check(
+            g.max > g.min && g.min.is_finite() && g.max.is_finite(),
+            "deformation.max",
+            g.max,
+            "larger than deformation.min",
         )?;
         self.check_box_size()
     }

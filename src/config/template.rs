@@ -113,8 +113,18 @@ pub const DOCS: &[(&str, &str, &str)] = &[
     ),
     (
         "output",
+        "transient",
+        "end of the start-up transient: \"auto\" (MSER-5 on mu, p_yy, phi, z, S) or \"fixed\" (average_from)",
+    ),
+    (
+        "output",
         "average_from",
-        "fraction of the run after which summary.json averages",
+        "with transient = \"fixed\": fraction of the run after which summary.json averages",
+    ),
+    (
+        "output",
+        "block_strain",
+        "strain per block of the distributions; blocks after the transient are summed",
     ),
     (
         "checkpoint",
@@ -146,6 +156,58 @@ pub const DOCS: &[(&str, &str, &str)] = &[
         "size_bins",
         "particle types in the trajectory: one per bin of the size distribution",
     ),
+    (
+        "orientation",
+        "enabled",
+        "write orientation_histograms.csv (theta and phi)",
+    ),
+    ("orientation", "every_strain", "strain between two histogram samples"),
+    ("orientation", "bins", "bins over [-90, 90) degrees"),
+    (
+        "velocity",
+        "enabled",
+        "write velocity_distribution.csv and velocity_autocorrelation.csv",
+    ),
+    ("velocity", "every_strain", "strain between two distribution samples"),
+    ("velocity", "bins", "bins of the distribution of v*/rms"),
+    (
+        "velocity",
+        "range",
+        "the distribution spans -range..range rms",
+    ),
+    (
+        "velocity",
+        "acf_window",
+        "longest lag of the autocorrelation, in strain gamma_dot t",
+    ),
+    (
+        "velocity",
+        "acf_interval",
+        "strain between two autocorrelation frames (the lag resolution)",
+    ),
+    (
+        "deformation",
+        "enabled",
+        "write local_deformation.csv",
+    ),
+    ("deformation", "every_strain", "strain between two distribution samples"),
+    (
+        "deformation",
+        "region_fraction",
+        "region size over the largest box side (the paper: 1/4)",
+    ),
+    ("deformation", "bins", "bins of the distributions"),
+    ("deformation", "min", "lower end of the distributions, in units of gamma_dot"),
+    ("deformation", "max", "upper end of the distributions, in units of gamma_dot"),
+    (
+        "surface",
+        "enabled",
+        "write surface_map.csv (force and dissipation on the grain surface)",
+    ),
+    ("surface", "every_strain", "strain between two samples of the contacts"),
+    ("surface", "belt_rings", "rings of the cylindrical belt along the axis"),
+    ("surface", "cap_zones", "zones of equal polar angle on each cap"),
+    ("surface", "sectors", "sectors of azimuth around the axis"),
 ];
 
 /// The full default configuration, each value with its comment.

@@ -150,6 +150,7 @@ fn evaluate_pair<L: ContactLaw>(
     if d2 >= reach * reach {
         pair.flags = 0;
         pair.prepaid = 0.0;
+        pair.power = 0.0;
         pair.spring = DVec3::ZERO;
         pair.force = DVec3::ZERO;
         return;
@@ -189,6 +190,7 @@ fn evaluate_pair<L: ContactLaw>(
     let out = law.evaluate(&input, &mut pair.spring, dt);
     pair.force = out.force;
     pair.prepaid = out.prepay_next;
+    pair.power = (out.collisional_power + out.sliding_power) as f32;
     pair.arm_i = arm_i;
     pair.arm_j = arm_j;
     pair.flags = TOUCHING | if out.sliding { SLIDING } else { 0 };

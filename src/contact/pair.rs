@@ -27,6 +27,10 @@ pub struct Pair {
     /// Fraction of the next step's damping window already applied (see
     /// `contact::law`).
     pub prepaid: f64,
+    /// Power dissipated by the contact in the last evaluation (collisional
+    /// plus sliding), for the surface maps; single precision keeps the
+    /// record at 128 bytes.
+    pub power: f32,
     /// `TOUCHING | SLIDING` bits.
     pub flags: u8,
 }

@@ -1,10 +1,20 @@
-//! Measurements: the stress tensor, the time series sampler and the
-//! steady-state summary.
+//! Measurements: the stress tensor, the time series sampler, the
+//! orientation, contact, velocity, deformation and surface observables,
+//! the steady-state detection and summary.
 
 pub mod blocking;
+pub mod contacts;
+pub mod deformation;
+pub mod linalg;
+pub mod observers;
+pub mod orientation;
+pub mod steady;
 pub mod stress;
 pub mod summary;
+pub mod surface;
 pub mod timeseries;
+pub mod velocity;
 
+pub use observers::Observers;
 pub use stress::{kinetic_tensor, Tensor};
-pub use timeseries::{Row, Sampler, COLUMNS};
+pub use timeseries::{column, Row, Sampler, COLUMNS};

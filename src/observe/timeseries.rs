@@ -1,16 +1,34 @@
 //! The time series: per-step sums accumulated over each sampling interval
 //! and written as one row of `timeseries.csv`.
 //!
-//! Stress, powers, coordination and sliding fraction are averages over the
-//! interval (every step counts); `Ly`, `phi` and the energies are the values
-//! at the end of the interval. `mu = sigma_xy / p_yy`,
-//! `N1/p = (sigma_xx - sigma_yy)/p_yy`, `N2/p = (sigma_yy - sigma_zz)/p_yy`
-//! with `p_yy = -sigma_yy` of the same interval; `I` is imposed, `I_meas`
-//! and `I_v_meas` use the measured `p_yy` with the mean diameter and the
-//! volume-equivalent diameter.
+//! Interval averages (every step counts): the stress and what is made of
+//! it, `z`, the sliding fraction, the powers and their fractions. Values at
+//! the end of the interval: `Ly`, `phi`, the energies, the orientational
+//! order, the contact statistics beyond `z`, the velocity fluctuations and
+//! the local deformation rates.
+//!
+//! Definitions: `mu = sigma_xy / p_yy`, `N1/p = (sigma_xx - sigma_yy)/p_yy`,
+//! `N2/p = (sigma_yy - sigma_zz)/p_yy` with `p_yy = -sigma_yy` of the same
+//! interval; `I` is imposed, `I_meas` and `I_v_meas` use the measured `p_yy`
+//! with the mean diameter and the volume-equivalent diameter;
+//! `collisional_fraction = P_coll / (P_coll + P_slide)`;
+//! `mu_coll = mu P_coll / shear_power = P_coll / (p_yy gamma_dot <V>)`
+//! (`<V>` the interval's mean volume), `mu_slide` likewise, so that
+//! `mu_coll + mu_slide = mu (1 - power_residual)` with
+//! `power_residual = 1 - (P_coll + P_slide) / shear_power` with
+//! `shear_power = sigma_xy gamma_dot V` (per row this fluctuates with the
+//! energy stored in the interval and the barostat's work; `summary.json`'s
+//! `power_balance` compares the means over the steady window);
+//! `v2 = <|v*|^2> / (gamma_dot d)^2` and per component; angles in degrees
+//! (see `observe::orientation`); `eps_loc`, `omega_loc` over `gamma_dot`
+//! across the regions of `observe::deformation`.
 
 use crate::config::Config;
+use crate::observe::contacts::contact_stats;
+use crate::observe::deformation::{local_rates, mean_std};
+use crate::observe::orientation::orientation;
 use crate::observe::stress::{add, Tensor};
+use crate::observe::velocity::{fluctuations_by_id, mean_square};
 use crate::particles::shape::volume_equivalent_diameter;
 use crate::sim::Simulation;
 
@@ -38,10 +56,40 @@ pub const COLUMNS: &[&str] = &[
     "sigma_zz",
     "sigma_xy",
     "sigma_yx",
+    "shear_power",
+    "collisional_fraction",
+    "mu_coll",
+    "mu_slide",
+    "power_residual",
+    "S",
+    "theta",
+    "theta_arg",
+    "var_2theta",
+    "var_2phi",
+    "z_no_rattlers",
+    "rattler_fraction",
+    "belt_contact_fraction",
+    "mobilisation",
+    "v2",
+    "v2_x",
+    "v2_y",
+    "v2_z",
+    "eps_loc_mean",
+    "eps_loc_std",
+    "omega_loc_mean",
+    "omega_loc_std",
 ];
 
 /// Columns that describe where a row is, not what was measured.
 pub const CLOCK_COLUMNS: &[&str] = &["step", "time", "strain"];
+
+/// Index of a column.
+pub fn column(name: &str) -> usize {
+    COLUMNS
+        .iter()
+        .position(|c| *c == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
 
 pub type Row = Vec<f64>;
 
@@ -50,6 +98,8 @@ pub struct Sampler {
     stress: Tensor,
     p_coll: f64,
     p_slide: f64,
+    /// `sum sigma_xy gamma_dot V`: the power of the shear stress.
+    shear_power: f64,
     contacts: u64,
     sliding: u64,
     steps: u64,
@@ -58,9 +108,11 @@ pub struct Sampler {
 impl Sampler {
     /// Add the current step to the interval.
     pub fn accumulate(&mut self, sim: &Simulation) {
-        add(&mut self.stress, &sim.stress());
+        let stress = sim.stress();
+        add(&mut self.stress, &stress);
         self.p_coll += sim.contacts.collisional_power;
         self.p_slide += sim.contacts.sliding_power;
+        self.shear_power += stress[0][1] * sim.domain.shear_rate * sim.domain.volume();
         self.contacts += sim.contacts.contacts;
         self.sliding += sim.contacts.sliding;
         self.steps += 1;
@@ -75,6 +127,20 @@ impl Sampler {
         let pc = &config.particles;
         let gd = sim.domain.shear_rate;
         let i_of = |d: f64| gd * d / (p / pc.density).sqrt();
+        let (p_coll, p_slide, shear_power) =
+            (self.p_coll / k, self.p_slide / k, self.shear_power / k);
+        let o = orientation(&sim.particles.axis);
+        let c = contact_stats(sim);
+        let v2 = mean_square(&fluctuations_by_id(&sim.particles, &sim.domain));
+        let v_scale = (gd * pc.diameter).powi(2);
+        let rates = local_rates(
+            &sim.particles,
+            &sim.domain,
+            config.deformation.region_fraction,
+        );
+        let (eps_mean, eps_std) = mean_std(rates.iter().map(|r| r.0));
+        let (omega_mean, omega_std) = mean_std(rates.iter().map(|r| r.1));
+        let ratio = |a: f64, b: f64| if b != 0.0 { a / b } else { f64::NAN };
         let row = vec![
             sim.step as f64,
             sim.time,
@@ -91,18 +157,36 @@ impl Sampler {
             i_of(volume_equivalent_diameter(pc.diameter, pc.aspect_ratio)),
             sim.kinetic_energy(),
             sim.rotational_energy,
-            self.p_coll / k,
-            self.p_slide / k,
-            if self.contacts > 0 {
-                self.sliding as f64 / self.contacts as f64
-            } else {
-                0.0
-            },
+            p_coll,
+            p_slide,
+            ratio(self.sliding as f64, self.contacts as f64).max(0.0),
             s[0][0],
             s[1][1],
             s[2][2],
             s[0][1],
             s[1][0],
+            shear_power,
+            ratio(p_coll, p_coll + p_slide),
+            s[0][1] / p * ratio(p_coll, shear_power),
+            s[0][1] / p * ratio(p_slide, shear_power),
+            1.0 - ratio(p_coll + p_slide, shear_power),
+            o.s,
+            o.theta_director,
+            o.theta_arg,
+            o.var_2theta,
+            o.var_2phi,
+            c.z_no_rattlers,
+            c.rattler_fraction,
+            c.belt_fraction,
+            c.mobilisation,
+            (v2[0] + v2[1] + v2[2]) / v_scale,
+            v2[0] / v_scale,
+            v2[1] / v_scale,
+            v2[2] / v_scale,
+            eps_mean,
+            eps_std,
+            omega_mean,
+            omega_std,
         ];
         debug_assert_eq!(row.len(), COLUMNS.len());
         *self = Sampler::default();

@@ -20,7 +20,7 @@ use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
 use crate::io::gsd::GsdWriter;
 use crate::io::{trajectory, write_atomic};
-use crate::observe::{summary, Row, Sampler, COLUMNS};
+use crate::observe::{summary, Observers, Row, Sampler, COLUMNS};
 use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
 use serde_json::json;
@@ -117,6 +117,7 @@ pub fn run_with(
             schedule: None,
             sampler: Sampler::default(),
             rows: Vec::new(),
+            observers: None,
             trajectory: None,
             steps: 0,
         };
@@ -504,6 +505,7 @@ fn drive(
                     prepare::start_shear(&mut state.sim, &state.config);
                     state.compression = Some(report);
                     state.schedule = Some(Schedule::new(&state.config, &state.sim));
+                    state.observers = Some(Observers::new(&state.config));
                     state.phase = Phase::Shearing;
                     if state.config.trajectory.enabled {
                         files.write_frame(out, &mut state)?;
@@ -517,7 +519,11 @@ fn drive(
                 let started = *shear_wall.get_or_insert((Instant::now(), state.sim.step));
                 step(&mut state.sim, "shear", &last_checkpoint, out)?;
                 state.steps += 1;
+                let observing = Instant::now();
                 state.sampler.accumulate(&state.sim);
+                if let Some(o) = state.observers.as_mut() {
+                    o.observe(&state.sim);
+                }
                 let schedule = state.schedule.expect("shearing has a schedule");
                 let s = state.sim.step;
                 if schedule.sample_due(s) {
@@ -542,6 +548,7 @@ fn drive(
                 if state.config.trajectory.enabled && (schedule.frame_due(s) || s >= schedule.end) {
                     files.write_frame(out, &mut state)?;
                 }
+                state.sim.timers.observers += observing.elapsed().as_secs_f64();
                 if s >= schedule.end {
                     state.phase = Phase::Finished;
                     force_save = true;
@@ -572,8 +579,18 @@ fn drive(
 
     let config = &state.config;
     let sim = &state.sim;
-    let averaged_from = config.output.average_from * config.run.strain;
-    let mut summary = summary::averages(&state.rows, averaged_from);
+    let window = summary::steady_window(&state.rows, config);
+    let averaged_from = window.from_strain;
+    let mut summary = summary::averages(&state.rows, &window);
+    if let Some(o) = &state.observers {
+        let files = o
+            .write(out, averaged_from, config)
+            .map_err(RunError::io(format!(
+                "writing the observables in {}",
+                out.display()
+            )))?;
+        summary.insert("distributions".into(), files);
+    }
     let (shear_wall_s, shear_steps) = shear_wall
         .map(|(t, s0)| (t.elapsed().as_secs_f64(), sim.step - s0))
         .unwrap_or((0.0, 0));

@@ -9,7 +9,7 @@
 
 use crate::config::Config;
 use crate::io::gsd::GsdState;
-use crate::observe::{Row, Sampler};
+use crate::observe::{Observers, Row, Sampler};
 use crate::prepare::{Compression, Compressor};
 use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
@@ -66,6 +66,8 @@ pub struct RunState {
     pub schedule: Option<Schedule>,
     pub sampler: Sampler,
     pub rows: Vec<Row>,
+    /// Distribution observers (from the start of shear).
+    pub observers: Option<Observers>,
     pub trajectory: Option<GsdState>,
     /// Steps taken since the placement (compression and shear).
     pub steps: u64,

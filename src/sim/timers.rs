@@ -10,11 +10,19 @@ pub struct StageTimers {
     pub neighbours: f64,
     pub forces: f64,
     pub measurement: f64,
+    /// Observers and writers of the run (time series, distributions,
+    /// trajectory), timed by the runner.
+    pub observers: f64,
 }
 
 impl StageTimers {
     pub fn total(&self) -> f64 {
-        self.integration + self.box_control + self.neighbours + self.forces + self.measurement
+        self.integration
+            + self.box_control
+            + self.neighbours
+            + self.forces
+            + self.measurement
+            + self.observers
     }
 }
 
