@@ -122,9 +122,11 @@ fn killed_and_resumed_runs_are_byte_identical_to_an_uninterrupted_one() {
 
 fn newest_name(dir: &Path) -> String {
     std::fs::read_dir(dir.join("checkpoints"))
-        .ok()
-        .map(|_| newest_checkpoint(dir))
-        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".ckpt"))
+        .max()
         .unwrap_or_default()
 }
 
