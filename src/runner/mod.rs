@@ -227,6 +227,7 @@ pub const RESUMABLE_KEYS: &[&str] = &[
     "run.steps_per_collision",
     "run.max_overlap",
     "output.sample_strain",
+    "output.transient",
     "output.average_from",
     "checkpoint.wall_minutes",
     "checkpoint.every_steps",
