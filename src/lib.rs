@@ -11,8 +11,10 @@
 //! - [`sim`]: the simulation state and the step pipeline;
 //! - [`prepare`]: placement and compression;
 //! - [`observe`]: stress, time series, summary;
-//! - [`config`], [`runner`], [`io`], [`cli`]: configuration, driving a run, files, command line.
+//! - [`config`], [`runner`], [`io`], [`cli`]: configuration, driving a run, files, command line;
+//! - [`bench`]: the timed workload of `rodflow bench`.
 
+pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod contact;

@@ -63,6 +63,35 @@ pub enum Command {
     },
     /// Print the full default configuration as commented TOML.
     Config,
+    /// Time the step on a steady sheared packing (prepared once, then timed).
+    Bench {
+        #[arg(long, default_value_t = 1000)]
+        particles: usize,
+        #[arg(long, default_value_t = 2.0)]
+        aspect_ratio: f64,
+        #[arg(long, default_value_t = 0.4)]
+        friction: f64,
+        #[arg(long, default_value_t = 0.1)]
+        inertial_number: f64,
+        /// Timed steps.
+        #[arg(long, default_value_t = 5000)]
+        steps: u64,
+        /// Shear steps before timing.
+        #[arg(long, default_value_t = 2000)]
+        warmup: u64,
+        /// Worker threads (0: all cores).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Timed repeats (the median is reported).
+        #[arg(long, default_value_t = 1)]
+        repeats: usize,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also write the prepared packing as a LAMMPS data file (spheres).
+        #[arg(long, value_name = "FILE")]
+        lammps_data: Option<PathBuf>,
+    },
 }
 
 pub fn main() -> ExitCode {
@@ -155,7 +184,95 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             finish(outcome, &dir, quiet)
         }
         Command::Snapshot { from, out } => snapshot(&from, out),
+        Command::Bench {
+            particles,
+            aspect_ratio,
+            friction,
+            inertial_number,
+            steps,
+            warmup,
+            threads,
+            repeats,
+            json,
+            lammps_data,
+        } => {
+            let workload = crate::bench::Workload {
+                particles,
+                aspect_ratio,
+                friction,
+                inertial_number,
+                threads,
+                warmup,
+            };
+            bench(
+                &workload,
+                steps,
+                repeats.max(1),
+                json,
+                lammps_data.as_deref(),
+            )
+        }
     }
+}
+
+fn bench(
+    workload: &crate::bench::Workload,
+    steps: u64,
+    repeats: usize,
+    json: bool,
+    lammps_data: Option<&Path>,
+) -> Result<(), Failure> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workload.threads)
+        .build()
+        .map_err(|e| miette!("thread pool: {e}"))?;
+    pool.install(|| {
+        eprintln!(
+            "preparing {} rods (alpha = {}, mu_p = {}, I = {}) and {} shear steps on {} threads",
+            workload.particles,
+            workload.aspect_ratio,
+            workload.friction,
+            workload.inertial_number,
+            workload.warmup,
+            rayon::current_num_threads()
+        );
+        let mut sim = workload.prepare().map_err(|e| miette!("{e}"))?;
+        if let Some(path) = lammps_data {
+            crate::bench::write_lammps_data(&sim, 1.0, path)
+                .into_diagnostic()
+                .map_err(|e| e.wrap_err(format!("writing {}", path.display())))?;
+            eprintln!("wrote {}", path.display());
+        }
+        let mut reports = Vec::new();
+        for _ in 0..repeats {
+            reports.push(crate::bench::time(&mut sim, steps).map_err(|e| miette!("{e}"))?);
+        }
+        reports.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+        let r = &reports[reports.len() / 2];
+        if json {
+            println!("{}", serde_json::to_string_pretty(r).expect("json"));
+        } else {
+            let t = &r.stage_seconds;
+            println!(
+                "{} particles, {} steps, {} threads: {:.3e} particle-steps/s ({:.3} us per particle-step)",
+                r.particles, r.steps, r.threads, r.particle_steps_per_second, r.microseconds_per_particle_step
+            );
+            println!(
+                "stages (s): forces {:.3}, neighbours {:.3} ({} rebuilds), integration {:.3}, box {:.3}, measurement {:.3}",
+                t.forces, t.neighbours, r.rebuilds, t.integration, t.box_control, t.measurement
+            );
+            println!(
+                "contacts {:.2} and listed pairs {:.2} per particle; memory {:.0} B/particle in the engine, {} resident",
+                r.contacts_per_particle,
+                r.pairs_per_particle,
+                r.engine_bytes_per_particle,
+                r.resident_bytes_per_particle
+                    .map(|b| format!("{b:.0} B/particle"))
+                    .unwrap_or("unknown".into())
+            );
+        }
+        Ok(())
+    })
 }
 
 /// Options whose stop flag is raised by SIGINT or SIGTERM; a second

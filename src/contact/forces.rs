@@ -54,27 +54,59 @@ impl ContactSums {
     }
 }
 
+/// Per-particle velocities at the time of the force evaluation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Predicted {
+    pub velocity: DVec3,
+    pub omega: DVec3,
+}
+
+/// Reusable buffers of [`compute_forces`].
+#[derive(Clone, Debug, Default)]
+pub struct ForceScratch {
+    partial: Vec<ContactSums>,
+    predicted: Vec<Predicted>,
+}
+
 /// Evaluate all pairs, write `force`/`torque` of every particle and return
-/// the contact sums. `partial` is a reusable buffer.
+/// the contact sums.
 pub fn compute_forces<L: ContactLaw>(
     law: &L,
     particles: &mut Particles,
     list: &mut NeighbourList,
     domain: &LeesEdwardsBox,
     dt: f64,
-    partial: &mut Vec<ContactSums>,
+    scratch: &mut ForceScratch,
 ) -> ContactSums {
     let nchunks = list.pairs.len().div_ceil(PAIR_CHUNK);
+    let partial = &mut scratch.partial;
     partial.clear();
     partial.resize(nchunks, ContactSums::default());
+    // Velocities at the evaluation time, once per particle.
+    let h = 0.5 * dt;
+    scratch
+        .predicted
+        .resize(particles.len(), Predicted::default());
+    scratch
+        .predicted
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(512)
+        .for_each(|(i, out)| {
+            *out = Predicted {
+                velocity: predicted_velocity(particles, i, h),
+                omega: predicted_omega(particles, i, h),
+            }
+        });
     {
         let p = &*particles;
+        let predicted = &scratch.predicted;
         list.pairs
             .par_chunks_mut(PAIR_CHUNK)
             .zip(partial.par_iter_mut())
             .for_each(|(pairs, sums)| {
                 for pair in pairs {
-                    evaluate_pair(law, p, domain, dt, pair, sums);
+                    evaluate_pair(law, p, predicted, domain, dt, pair, sums);
                 }
             });
     }
@@ -134,6 +166,7 @@ fn predicted_omega(p: &Particles, i: usize, h: f64) -> DVec3 {
 fn evaluate_pair<L: ContactLaw>(
     law: &L,
     p: &Particles,
+    predicted: &[Predicted],
     domain: &LeesEdwardsBox,
     dt: f64,
     pair: &mut Pair,
@@ -171,10 +204,9 @@ fn evaluate_pair<L: ContactLaw>(
     // Contact point, relative to the centre of i: p_j + (R_j - delta/2) n.
     let arm_i = -dr + cp.t * ej + (rj - 0.5 * overlap) * normal;
     let arm_j = arm_i + dr;
-    let h = 0.5 * dt;
-    let vi = predicted_velocity(p, i, h) + predicted_omega(p, i, h).cross(arm_i);
-    let vj = domain.image_velocity(predicted_velocity(p, j, h), ny)
-        + predicted_omega(p, j, h).cross(arm_j);
+    let (pi, pj) = (&predicted[i], &predicted[j]);
+    let vi = pi.velocity + pi.omega.cross(arm_i);
+    let vj = domain.image_velocity(pj.velocity, ny) + pj.omega.cross(arm_j);
     let step_vi = p.vel[i] + p.omega[i].cross(arm_i);
     let step_vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
     let (mi, mj) = (p.mass[i], p.mass[j]);

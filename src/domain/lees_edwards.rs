@@ -46,11 +46,11 @@ impl LeesEdwardsBox {
     /// exceeds twice the distance of interest.
     #[inline]
     pub fn minimum_image(&self, mut dr: DVec3) -> (DVec3, i32) {
-        let ny = (dr.y / self.ly).round();
+        let ny = nearest_multiple(dr.y, self.ly);
         dr.y -= ny * self.ly;
         dr.x -= ny * self.offset;
-        dr.x -= self.lx * (dr.x / self.lx).round();
-        dr.z -= self.lz * (dr.z / self.lz).round();
+        dr.x -= self.lx * nearest_multiple(dr.x, self.lx);
+        dr.z -= self.lz * nearest_multiple(dr.z, self.lz);
         (dr, ny as i32)
     }
 
@@ -75,8 +75,8 @@ impl LeesEdwardsBox {
                 pos.y -= self.ly; // rounding at the boundary
             }
         }
-        pos.x -= self.lx * (pos.x / self.lx).floor();
-        pos.z -= self.lz * (pos.z / self.lz).floor();
+        pos.x -= self.lx * floor_multiple(pos.x, self.lx);
+        pos.z -= self.lz * floor_multiple(pos.z, self.lz);
         if pos.x >= self.lx {
             pos.x -= self.lx;
         }
@@ -98,6 +98,38 @@ impl LeesEdwardsBox {
         if self.offset >= self.lx {
             self.offset -= self.lx;
         }
+    }
+}
+
+/// `round(x / l)`, by comparisons in the common case `|x| < 2.5 l` (the
+/// difference of two wrapped coordinates): `round` and `floor` are library
+/// calls on baseline x86-64, and this runs for every pair at every step.
+#[inline]
+fn nearest_multiple(x: f64, l: f64) -> f64 {
+    let h = 0.5 * l;
+    if x >= -h && x < h {
+        0.0
+    } else if x >= h && x < 3.0 * h {
+        1.0
+    } else if x < -h && x >= -3.0 * h {
+        -1.0
+    } else {
+        (x / l).round()
+    }
+}
+
+/// `floor(x / l)`, by comparisons when `-l <= x < 2 l` (a coordinate after
+/// one step).
+#[inline]
+fn floor_multiple(x: f64, l: f64) -> f64 {
+    if x >= 0.0 && x < l {
+        0.0
+    } else if x >= l && x < 2.0 * l {
+        1.0
+    } else if x < 0.0 && x >= -l {
+        -1.0
+    } else {
+        (x / l).floor()
     }
 }
 
@@ -155,6 +187,16 @@ mod tests {
         let v_i = b.streaming_velocity(xi);
         let v_j = b.image_velocity(b.streaming_velocity(xj), ny);
         assert_relative_eq!((v_i - v_j).x, 0.01 * dr.y, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn multiples_agree_with_round_and_floor() {
+        let l = 3.7;
+        for k in -2000..2000 {
+            let x = k as f64 * 0.00731 * l;
+            assert_eq!(nearest_multiple(x, l), (x / l).round(), "{x}");
+            assert_eq!(floor_multiple(x, l), (x / l).floor(), "{x}");
+        }
     }
 
     #[test]

@@ -22,6 +22,11 @@ pub struct CellGrid {
 }
 
 impl CellGrid {
+    /// Bytes held by the grid.
+    pub fn heap_bytes(&self) -> usize {
+        4 * (self.start.capacity() + self.items.capacity() + self.cell_of.capacity())
+    }
+
     /// Sort the particles into cells of width at least `r_cut`.
     pub fn build(&mut self, pos: &[DVec3], domain: &LeesEdwardsBox, r_cut: f64) {
         let l = [domain.lx, domain.ly, domain.lz];

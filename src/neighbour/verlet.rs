@@ -75,6 +75,17 @@ impl NeighbourList {
         }
     }
 
+    /// Bytes held by the list, its history, the grid and scratch buffers.
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        (self.pairs.capacity() + self.scratch.capacity()) * size_of::<Pair>()
+            + 4 * (self.adjacency_start.capacity()
+                + self.adjacency.capacity()
+                + self.counts.capacity())
+            + size_of::<DVec3>() * (self.displacement.capacity() + self.axis_ref.capacity())
+            + self.grid.heap_bytes()
+    }
+
     /// Does any listed contact risk being missed at the current state?
     pub fn needs_rebuild(&self, particles: &Particles, domain: &LeesEdwardsBox) -> bool {
         if self.adjacency_start.len() != particles.len() + 1 {

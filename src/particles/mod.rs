@@ -115,6 +115,36 @@ impl Particles {
         apply(&mut self.volume, order);
     }
 
+    /// Bytes held by the particle arrays.
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let v3 = [
+            &self.pos,
+            &self.vel,
+            &self.ang_mom,
+            &self.axis,
+            &self.omega,
+            &self.force,
+            &self.torque,
+        ];
+        let s = [
+            &self.radius,
+            &self.half_length,
+            &self.mass,
+            &self.inertia_par,
+            &self.inertia_perp,
+            &self.volume,
+        ];
+        v3.iter()
+            .map(|v| v.capacity() * size_of::<DVec3>())
+            .sum::<usize>()
+            + s.iter()
+                .map(|v| v.capacity() * size_of::<f64>())
+                .sum::<usize>()
+            + self.orient.capacity() * size_of::<DQuat>()
+            + self.id.capacity() * size_of::<u32>()
+    }
+
     pub fn total_volume(&self) -> f64 {
         self.volume.iter().sum()
     }

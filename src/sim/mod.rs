@@ -22,6 +22,7 @@
 
 pub mod timers;
 
+use crate::contact::forces::ForceScratch;
 use crate::contact::{compute_forces, ContactSums, LinearSpringDashpot};
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
@@ -61,7 +62,7 @@ pub struct Simulation {
     #[serde(skip)]
     pub timers: StageTimers,
     #[serde(skip)]
-    scratch_pairs: Vec<ContactSums>,
+    scratch_pairs: ForceScratch,
     #[serde(skip)]
     scratch_kinetic: Vec<(Tensor, f64)>,
 }
@@ -91,7 +92,7 @@ impl Simulation {
             rotational_energy: 0.0,
             max_overlap: DEFAULT_MAX_OVERLAP,
             timers: StageTimers::default(),
-            scratch_pairs: Vec::new(),
+            scratch_pairs: ForceScratch::default(),
             scratch_kinetic: Vec::new(),
         };
         sim.particles.update_derived();
