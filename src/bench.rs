@@ -103,6 +103,33 @@ pub fn resident_bytes() -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// The LAMMPS variables of the same model: `dt`, `erate` (shear rate),
+/// `kn` (= `kt`), `gamman` (normal damping per effective mass of the mean
+/// pair: LAMMPS damps with `m_eff gamma_n v_n`, rodflow with `b v_n`,
+/// `b = c sqrt(m_eff)`), `xmu`, `pyy`, `pdamp` (barostat time).
+pub fn write_lammps_parameters(
+    sim: &Simulation,
+    config: &Config,
+    path: &Path,
+) -> std::io::Result<()> {
+    let d = config.derived();
+    let law = &sim.law;
+    let pc = &config.particles;
+    let m = pc.density * std::f64::consts::PI / 6.0 * pc.diameter.powi(3);
+    let m_eff = 0.5 * m;
+    let gamma_n = law.damping_per_sqrt_mass / m_eff.sqrt();
+    let mut out = std::fs::File::create(path)?;
+    writeln!(out, "variable dt equal {}", sim.dt)?;
+    writeln!(out, "variable erate equal {}", d.shear_rate)?;
+    writeln!(out, "variable kn equal {}", law.normal_stiffness)?;
+    writeln!(out, "variable kt equal {}", law.tangential_stiffness)?;
+    writeln!(out, "variable gamman equal {gamma_n}")?;
+    writeln!(out, "variable xmu equal {}", law.friction)?;
+    writeln!(out, "variable pyy equal {}", config.shear.pressure)?;
+    writeln!(out, "variable pdamp equal {}", 10.0 * d.collision_time)?;
+    writeln!(out, "variable skin equal {}", sim.neighbours.skin)
+}
+
 /// Write a sphere packing as a LAMMPS data file (`atom_style sphere`,
 /// triclinic box with the Lees-Edwards tilt; `id type diameter density x
 /// y z`, then velocities and angular velocities).

@@ -238,10 +238,13 @@ fn bench(
         );
         let mut sim = workload.prepare().map_err(|e| miette!("{e}"))?;
         if let Some(path) = lammps_data {
-            crate::bench::write_lammps_data(&sim, 1.0, path)
+            let config = workload.config().map_err(|e| miette!("{e}"))?;
+            let params = path.with_extension("params");
+            crate::bench::write_lammps_data(&sim, config.particles.density, path)
+                .and_then(|_| crate::bench::write_lammps_parameters(&sim, &config, &params))
                 .into_diagnostic()
                 .map_err(|e| e.wrap_err(format!("writing {}", path.display())))?;
-            eprintln!("wrote {}", path.display());
+            eprintln!("wrote {} and {}", path.display(), params.display());
         }
         let mut reports = Vec::new();
         for _ in 0..repeats {

@@ -55,6 +55,31 @@ impl CellGrid {
         }
     }
 
+    /// Particle indices ordered along a Morton (Z-order) curve over the
+    /// cells of the last build, ties by index: neighbours in space become
+    /// neighbours in memory.
+    pub fn spatial_order(&self, pos: &[DVec3], domain: &LeesEdwardsBox) -> Vec<usize> {
+        fn spread(v: usize) -> u64 {
+            // Bits of v at every third position.
+            let mut x = v as u64 & 0x1f_ffff;
+            x = (x | x << 32) & 0x1f00000000ffff;
+            x = (x | x << 16) & 0x1f0000ff0000ff;
+            x = (x | x << 8) & 0x100f00f00f00f00f;
+            x = (x | x << 4) & 0x10c30c30c30c30c3;
+            (x | x << 2) & 0x1249249249249249
+        }
+        let mut keyed: Vec<(u64, usize)> = pos
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let c = self.coords(*p, domain);
+                (spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i)
+            })
+            .collect();
+        keyed.sort_unstable();
+        keyed.into_iter().map(|(_, i)| i).collect()
+    }
+
     #[inline]
     fn coords(&self, p: DVec3, domain: &LeesEdwardsBox) -> [usize; 3] {
         let y = p.y + 0.5 * domain.ly;
@@ -177,5 +202,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn spatial_order_is_a_permutation_that_groups_cells() {
+        let domain = LeesEdwardsBox::new(10.0, 10.0, 10.0, 0.0);
+        let pos: Vec<DVec3> = (0..500)
+            .map(|k| {
+                let t = k as f64;
+                DVec3::new(
+                    (t * 0.618).fract() * 10.0,
+                    (t * 0.414).fract() * 10.0 - 5.0,
+                    (t * 0.732).fract() * 10.0,
+                )
+            })
+            .collect();
+        let mut grid = CellGrid::default();
+        grid.build(&pos, &domain, 2.5);
+        let order = grid.spatial_order(&pos, &domain);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..500).collect::<Vec<_>>());
+        // Particles of one cell are consecutive.
+        let cells: Vec<usize> = order
+            .iter()
+            .map(|&i| grid.index(grid.coords(pos[i], &domain)))
+            .collect();
+        let mut runs = 1;
+        for w in cells.windows(2) {
+            runs += (w[0] != w[1]) as usize;
+        }
+        assert_eq!(runs, 64, "one run per occupied cell");
     }
 }

@@ -75,6 +75,12 @@ impl NeighbourList {
         }
     }
 
+    /// Particle order along a space-filling curve over the cells of the
+    /// last build (see [`CellGrid::spatial_order`]).
+    pub fn spatial_order(&self, particles: &Particles, domain: &LeesEdwardsBox) -> Vec<usize> {
+        self.grid.spatial_order(&particles.pos, domain)
+    }
+
     /// Bytes held by the list, its history, the grid and scratch buffers.
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;

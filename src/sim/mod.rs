@@ -33,6 +33,11 @@ use crate::particles::Particles;
 use serde::{Deserialize, Serialize};
 use timers::{Lap, StageTimers};
 
+/// Particles are re-sorted along a space-filling curve every this many
+/// neighbour-list builds (results stay independent of the thread count;
+/// the contact history follows the particle identities).
+pub const SORT_EVERY_BUILDS: u64 = 10;
+
 /// Default of [`Simulation::max_overlap`] (`run.max_overlap`).
 pub const DEFAULT_MAX_OVERLAP: f64 = 0.1;
 
@@ -135,6 +140,11 @@ impl Simulation {
 
         if self.neighbours.needs_rebuild(&self.particles, &self.domain) {
             self.neighbours.build(&self.particles, &self.domain)?;
+            // Keep particles that are close in space close in memory.
+            if self.neighbours.builds % SORT_EVERY_BUILDS == 0 {
+                let order = self.neighbours.spatial_order(&self.particles, &self.domain);
+                self.reorder(&order)?;
+            }
         }
         lap.lap(&mut self.timers.neighbours);
 
