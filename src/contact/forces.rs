@@ -105,9 +105,12 @@ pub fn compute_forces<L: ContactLaw>(
             .par_chunks_mut(PAIR_CHUNK)
             .zip(partial.par_iter_mut())
             .for_each(|(pairs, sums)| {
+                // Sums in a local (registers, no shared cache lines), stored once.
+                let mut local = ContactSums::default();
                 for pair in pairs {
-                    evaluate_pair(law, p, predicted, domain, dt, pair, sums);
+                    evaluate_pair(law, p, predicted, domain, dt, pair, &mut local);
                 }
+                *sums = local;
             });
     }
     let mut total = ContactSums::default();
@@ -181,11 +184,14 @@ fn evaluate_pair<L: ContactLaw>(
     let d2 = sep.length_squared();
     let reach = ri + rj;
     if d2 >= reach * reach {
-        pair.flags = 0;
-        pair.prepaid = 0.0;
-        pair.power = 0.0;
-        pair.spring = DVec3::ZERO;
-        pair.force = DVec3::ZERO;
+        // Apart: clear the record once, then leave its cache line clean.
+        if pair.flags != 0 || pair.prepaid != 0.0 {
+            pair.flags = 0;
+            pair.prepaid = 0.0;
+            pair.power = 0.0;
+            pair.spring = DVec3::ZERO;
+            pair.force = DVec3::ZERO;
+        }
         return;
     }
     let dist = d2.sqrt();
