@@ -91,6 +91,11 @@ pub enum Command {
         /// Also write the prepared packing as a LAMMPS data file (spheres).
         #[arg(long, value_name = "FILE")]
         lammps_data: Option<PathBuf>,
+        /// Time the state of a checkpoint (a run directory or a .ckpt file)
+        /// instead of preparing one: e.g. a large packing made once with
+        /// `rodflow run`.
+        #[arg(long, value_name = "CHECKPOINT")]
+        state: Option<PathBuf>,
     },
 }
 
@@ -195,6 +200,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             repeats,
             json,
             lammps_data,
+            state,
         } => {
             let workload = crate::bench::Workload {
                 particles,
@@ -204,8 +210,13 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 threads,
                 warmup,
             };
+            let state = match state {
+                Some(from) => Some(load_checkpoint(&from)?.1.sim),
+                None => None,
+            };
             bench(
                 &workload,
+                state,
                 steps,
                 repeats.max(1),
                 json,
@@ -217,6 +228,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
 
 fn bench(
     workload: &crate::bench::Workload,
+    state: Option<crate::Simulation>,
     steps: u64,
     repeats: usize,
     json: bool,
@@ -227,16 +239,28 @@ fn bench(
         .build()
         .map_err(|e| miette!("thread pool: {e}"))?;
     pool.install(|| {
-        eprintln!(
-            "preparing {} rods (alpha = {}, mu_p = {}, I = {}) and {} shear steps on {} threads",
-            workload.particles,
-            workload.aspect_ratio,
-            workload.friction,
-            workload.inertial_number,
-            workload.warmup,
-            rayon::current_num_threads()
-        );
-        let mut sim = workload.prepare().map_err(|e| miette!("{e}"))?;
+        let mut sim = match state {
+            Some(sim) => {
+                eprintln!(
+                    "timing a checkpointed state of {} particles on {} threads",
+                    sim.particles.len(),
+                    rayon::current_num_threads()
+                );
+                sim
+            }
+            None => {
+                eprintln!(
+                    "preparing {} rods (alpha = {}, mu_p = {}, I = {}) and {} shear steps on {} threads",
+                    workload.particles,
+                    workload.aspect_ratio,
+                    workload.friction,
+                    workload.inertial_number,
+                    workload.warmup,
+                    rayon::current_num_threads()
+                );
+                workload.prepare().map_err(|e| miette!("{e}"))?
+            }
+        };
         if let Some(path) = lammps_data {
             let config = workload.config().map_err(|e| miette!("{e}"))?;
             let params = path.with_extension("params");
@@ -331,22 +355,27 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
     Ok(())
 }
 
-fn snapshot(from: &Path, out: Option<PathBuf>) -> Result<(), Failure> {
-    let (path, state): (PathBuf, RunState) = if from.is_dir() {
+/// The newest intact checkpoint of a run directory, or a checkpoint file.
+fn load_checkpoint(from: &Path) -> Result<(PathBuf, RunState), Failure> {
+    if from.is_dir() {
         let loaded = checkpoint::newest_valid::<RunState>(from)
             .ok_or_else(|| miette!("{} has no readable checkpoint", from.display()))?;
         for (p, why) in &loaded.skipped {
             eprintln!("warning: skipping checkpoint {}: {why}", p.display());
         }
-        (loaded.path, loaded.state)
+        Ok((loaded.path, loaded.state))
     } else {
         let bytes = std::fs::read(from)
             .into_diagnostic()
             .map_err(|e| e.wrap_err(format!("reading {}", from.display())))?;
         let (_, state) =
             checkpoint::decode(&bytes).map_err(|e| miette!("{}: {e}", from.display()))?;
-        (from.to_path_buf(), state)
-    };
+        Ok((from.to_path_buf(), state))
+    }
+}
+
+fn snapshot(from: &Path, out: Option<PathBuf>) -> Result<(), Failure> {
+    let (path, state) = load_checkpoint(from)?;
     let out = out.unwrap_or_else(|| {
         path.parent()
             .unwrap_or(Path::new("."))

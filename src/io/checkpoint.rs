@@ -23,7 +23,12 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 pub const MAGIC: &[u8; 8] = b"RODFLOWC";
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the payload layout. postcard is not self-describing: bump
+/// this whenever any serialised part of the run state (`RunState`,
+/// `Simulation`, `Pair`, observers, config) changes, so that an old
+/// checkpoint is refused with a clear message instead of misread.
+/// 2: per-pair dissipated power, distribution observers.
+pub const FORMAT_VERSION: u32 = 2;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
 #[derive(Debug, Error)]
