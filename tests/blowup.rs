@@ -10,11 +10,13 @@ use rodflow::Config;
 fn a_too_long_time_step_is_diagnosed_and_the_run_resumes_with_a_shorter_one() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    // Four steps per collision: accepted (with a warning), unstable once dense.
+    // 2.5 steps per collision: accepted (with a warning); once the packing
+    // is dense, its stiffest modes (about sqrt(z) times the binary
+    // frequency) make velocity Verlet unstable.
     let cfg = Config::from_toml(
         "[particles]\ncount = 200\n[shear]\ninertial_number = 0.3\n\
-         [run]\nstrain = 1.0\nsteps_per_collision = 4\n\
-         [checkpoint]\nevery_steps = 500\n",
+         [run]\nstrain = 1.0\nsteps_per_collision = 2.5\n\
+         [checkpoint]\nevery_steps = 100\n",
     )
     .unwrap();
     assert!(

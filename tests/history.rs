@@ -40,7 +40,10 @@ fn reordering_particles_keeps_springs_and_dynamics() {
         "some springs must be loaded"
     );
     a.neighbours.build(&a.particles, &a.domain).unwrap();
-    for _ in 0..500 {
+    // Only the order of floating-point sums differs (pairs are listed in
+    // particle-index order): rounding-level differences, which the chaotic
+    // dynamics amplify by about e every 20 steps, so compare soon.
+    for _ in 0..100 {
         a.step().unwrap();
         b.step().unwrap();
     }
@@ -57,7 +60,6 @@ fn reordering_particles_keeps_springs_and_dynamics() {
         .zip(&pb)
         .map(|(x, y)| (*x - *y).length())
         .fold(0.0, f64::max);
-    // Only the summation order of the global sums differs: rounding level.
     assert!(worst < 1e-9, "positions differ by {worst}");
     assert_eq!(a.neighbours.lost_contacts, 0);
     assert_eq!(b.neighbours.lost_contacts, 0);

@@ -92,7 +92,7 @@ fn a_short_sheared_run_writes_every_observable() {
     let out = dir.path().join("run");
     let cfg = Config::from_toml(
         "[particles]\ncount = 300\n[shear]\ninertial_number = 0.1\n[run]\nstrain = 4.0\n\
-         [velocity]\nacf_window = 0.5\n",
+         [velocity]\nacf_window = 0.5\n[deformation]\nregion_fraction = 0.5\n",
     )
     .unwrap();
     let outcome = run(&cfg, &out, &mut Silent).unwrap();

@@ -428,6 +428,20 @@ impl Config {
                 d.collision_time / d.dt
             ));
         }
+        // Particles per deformation region, at a typical packing fraction.
+        let p = &self.particles;
+        let volume = Spherocylinder::new(p.diameter, p.aspect_ratio, p.density).volume();
+        let (ax, az) = (self.box_shape.lx_over_ly, self.box_shape.lz_over_ly);
+        let ly = (p.count as f64 * volume / 0.6 / (ax * az)).cbrt();
+        let side = self.deformation.region_fraction * ly * ax.max(az).max(1.0);
+        let per_region = 0.6 * side.powi(3) / volume;
+        if per_region < 2.0 * crate::observe::deformation::MIN_PARTICLES as f64 {
+            out.push(format!(
+                "deformation regions (region_fraction = {}) hold only about {per_region:.0} particles: \
+                 the local rates are noisy or missing; use more particles or a larger region_fraction",
+                self.deformation.region_fraction
+            ));
+        }
         out
     }
 

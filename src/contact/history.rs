@@ -1,35 +1,56 @@
 //! Carry the tangential springs from an old pair list to a new one.
 //!
-//! Both lists are sorted by the pair key (particle identities), so the
-//! transfer is one linear merge. Every pair in contact at a rebuild is in
-//! the new list (its distance is below the list cutoff), so no history is lost.
+//! The lists are in particle-index order (for memory locality of the force
+//! loop); the touching pairs of the old list and all pairs of the new one
+//! are sorted by their key (particle identities) in scratch arrays and
+//! merged in one pass. Every pair in contact at a rebuild is in the new list
+//! (its distance is below the list cutoff), so no history is lost.
 
 use super::pair::Pair;
 
 /// Copy `spring` and `flags` of pairs present in both lists. Returns the
 /// number of touching pairs that were *not* found in the new list (always 0
 /// for a correct neighbour search; reported for diagnostics).
-pub fn transfer(old: &[Pair], new: &mut [Pair]) -> usize {
-    debug_assert!(old.windows(2).all(|w| w[0].key < w[1].key));
-    debug_assert!(new.windows(2).all(|w| w[0].key < w[1].key));
+pub fn transfer(old: &[Pair], new: &mut [Pair], keys: &mut KeyScratch) -> usize {
+    // Only pairs with a history need a partner; both sides sorted by key.
+    keys.old.clear();
+    keys.old.extend(
+        old.iter()
+            .enumerate()
+            .filter(|(_, p)| p.flags != 0)
+            .map(|(k, p)| (p.key, k as u32)),
+    );
+    keys.old.sort_unstable();
+    keys.new.clear();
+    keys.new
+        .extend(new.iter().enumerate().map(|(k, p)| (p.key, k as u32)));
+    keys.new.sort_unstable();
     let mut lost = 0;
     let mut k = 0;
-    for p in old {
-        while k < new.len() && new[k].key < p.key {
+    for &(key, at) in &keys.old {
+        while k < keys.new.len() && keys.new[k].0 < key {
             k += 1;
         }
-        if k < new.len() && new[k].key == p.key {
-            new[k].spring = p.spring;
-            new[k].flags = p.flags;
-            new[k].prepaid = p.prepaid;
-            new[k].force = p.force;
-            new[k].arm_i = p.arm_i;
-            new[k].arm_j = p.arm_j;
-        } else if p.touching() {
+        if k < keys.new.len() && keys.new[k].0 == key {
+            let (p, q) = (&old[at as usize], &mut new[keys.new[k].1 as usize]);
+            q.spring = p.spring;
+            q.flags = p.flags;
+            q.prepaid = p.prepaid;
+            q.force = p.force;
+            q.arm_i = p.arm_i;
+            q.arm_j = p.arm_j;
+        } else {
             lost += 1;
         }
     }
     lost
+}
+
+/// Reusable `(key, position)` buffers of [`transfer`].
+#[derive(Clone, Debug, Default)]
+pub struct KeyScratch {
+    old: Vec<(u64, u32)>,
+    new: Vec<(u64, u32)>,
 }
 
 #[cfg(test)]
@@ -54,8 +75,7 @@ mod tests {
             Pair::new(6, 9, 1, 2),
             Pair::new(8, 7, 2, 3),
         ];
-        new.sort_by_key(|p| p.key);
-        let lost = transfer(&old, &mut new);
+        let lost = transfer(&old, &mut new, &mut KeyScratch::default());
         assert_eq!(lost, 0);
         let by_key = |a, b| {
             new.iter()
@@ -72,6 +92,6 @@ mod tests {
         let mut old = vec![Pair::new(0, 1, 0, 1)];
         old[0].flags = 1;
         let mut new = vec![Pair::new(0, 2, 0, 2)];
-        assert_eq!(transfer(&old, &mut new), 1);
+        assert_eq!(transfer(&old, &mut new, &mut KeyScratch::default()), 1);
     }
 }

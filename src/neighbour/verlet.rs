@@ -27,7 +27,8 @@ const CHUNK: usize = 128;
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighbourList {
-    /// Candidate pairs, sorted by key; each carries its tangential history.
+    /// Candidate pairs in the order of their first particle's index (then
+    /// the second's); each carries its tangential history.
     pub pairs: Vec<Pair>,
     /// `adjacency[adjacency_start[p]..adjacency_start[p+1]]` lists the
     /// pairs of particle `p` as `2 * pair + role` (`role` 0: `p` is `i`).
@@ -50,6 +51,8 @@ pub struct NeighbourList {
     scratch: Vec<Pair>,
     #[serde(skip)]
     counts: Vec<u32>,
+    #[serde(skip)]
+    keys: history::KeyScratch,
 }
 
 /// Why the list could not be built.
@@ -172,13 +175,12 @@ impl NeighbourList {
                     out[k] = Pair::new(i as u32, j as u32, particles.id[i], particles.id[j]);
                     k += 1;
                 });
-                out[start..k].sort_unstable_by_key(|p| p.key);
+                out[start..k].sort_unstable_by_key(|p| p.j);
             }
         });
-        if !new.windows(2).all(|w| w[0].key < w[1].key) {
-            new.par_sort_unstable_by_key(|p| p.key);
-        }
-        self.lost_contacts += history::transfer(&self.pairs, &mut new) as u64;
+        // The list stays in particle-index order (spatially coherent after
+        // the Morton re-sorting); the history is matched by key.
+        self.lost_contacts += history::transfer(&self.pairs, &mut new, &mut self.keys) as u64;
         std::mem::swap(&mut self.pairs, &mut new);
         self.scratch = new;
 

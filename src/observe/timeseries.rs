@@ -138,8 +138,14 @@ impl Sampler {
             &sim.domain,
             config.deformation.region_fraction,
         );
-        let (eps_mean, eps_std) = mean_std(rates.iter().map(|r| r.0));
-        let (omega_mean, omega_std) = mean_std(rates.iter().map(|r| r.1));
+        // No region with enough particles: the rates are missing (NaN), not 0.
+        let (eps_mean, eps_std, omega_mean, omega_std) = if rates.is_empty() {
+            (f64::NAN, f64::NAN, f64::NAN, f64::NAN)
+        } else {
+            let (em, es) = mean_std(rates.iter().map(|r| r.0));
+            let (wm, ws) = mean_std(rates.iter().map(|r| r.1));
+            (em, es, wm, ws)
+        };
         let ratio = |a: f64, b: f64| if b != 0.0 { a / b } else { f64::NAN };
         let row = vec![
             sim.step as f64,
