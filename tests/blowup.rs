@@ -96,3 +96,30 @@ fn the_state_may_not_change_on_resume() {
     let err = run(&cfg, &out, &mut Silent).expect_err("directory in use");
     assert!(err.to_string().contains("already holds a run"), "{err}");
 }
+
+#[test]
+fn unreadable_checkpoints_are_refused_and_the_outputs_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let cfg = Config::from_toml(
+        "[particles]\ncount = 150\n[shear]\ninertial_number = 0.3\n[run]\nstrain = 0.2\n",
+    )
+    .unwrap();
+    run(&cfg, &out, &mut Silent).unwrap();
+    let before = std::fs::read(out.join("timeseries.csv")).unwrap();
+    for entry in std::fs::read_dir(out.join("checkpoints")).unwrap() {
+        let path = entry.unwrap().path();
+        let mut bytes = std::fs::read(&path).unwrap();
+        let k = bytes.len() / 2;
+        bytes[k] ^= 1;
+        std::fs::write(&path, bytes).unwrap();
+    }
+    let err = resume(&out, &[], &Options::default(), &mut Silent).expect_err("nothing usable");
+    let text = err.to_string();
+    assert!(matches!(err, RunError::NothingToResume { .. }), "{text}");
+    assert!(
+        text.contains("checksum") && text.contains("--out NEW_DIR"),
+        "{text}"
+    );
+    assert_eq!(std::fs::read(out.join("timeseries.csv")).unwrap(), before);
+}

@@ -341,6 +341,12 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
             get("p_yy") / p, err("p_yy") / p,
             get("phi"), get("z")
         );
+        if s["steady_window"]["cut_at_half_the_run"] == true {
+            eprintln!(
+                "warning: the start-up transient may be longer than half the run (MSER cut at its \
+                 limit): extend it with `rodflow resume DIR --set run.strain=...`"
+            );
+        }
         let rate = s["particle_steps_per_second"].as_f64().unwrap_or(0.0);
         if rate > 0.0 {
             eprintln!(

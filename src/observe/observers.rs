@@ -29,8 +29,9 @@ use std::path::Path;
 /// Sum of two accumulators of one kind.
 pub trait Merge: Clone {
     fn merge_from(&mut self, other: &Self);
-    /// An empty accumulator to start the next block with.
-    fn next_block(&self) -> Self;
+    /// An empty accumulator to start the next block with (it may take
+    /// over state that must go on, like the autocorrelation's frames).
+    fn next_block(&mut self) -> Self;
 }
 
 macro_rules! mergeable {
@@ -39,8 +40,8 @@ macro_rules! mergeable {
             fn merge_from(&mut self, other: &Self) {
                 self.merge(other)
             }
-            fn next_block(&self) -> Self {
-                let f: fn(&$t) -> $t = $new;
+            fn next_block(&mut self) -> Self {
+                let f: fn(&mut $t) -> $t = $new;
                 f(self)
             }
         }
@@ -52,7 +53,7 @@ mergeable!(VelocityHistogram, |h| VelocityHistogram::new(
     h.counts[0].len(),
     h.range
 ));
-mergeable!(Autocorrelation, |a| a.fresh_block());
+mergeable!(Autocorrelation, |a| a.next_block_taking_frames());
 mergeable!(RateHistograms, |h| RateHistograms::new(
     h.eps.len(),
     h.lo,
@@ -90,7 +91,7 @@ impl<T: Merge> Blocked<T> {
         let start = (strain / block).floor() * block;
         let last = self.blocks.last().expect("one block").0;
         if start > last {
-            let fresh = self.blocks.last().unwrap().1.next_block();
+            let fresh = self.blocks.last_mut().unwrap().1.next_block();
             self.blocks.push((start, fresh));
         }
         Some(&mut self.blocks.last_mut().unwrap().1)
@@ -305,8 +306,15 @@ fn write_surface(
         let (part, band, sector, range, az, a_k) = m.geometry(e, r, h);
         let f = m.force[e] / grains;
         let power = m.power[e] / grains;
-        let force_norm = f.length() / (a_k * p_y);
-        let power_norm = n * power * area / (shear_power * a_k);
+        // Elements of zero area (the belt of a sphere) get 0.
+        let (force_norm, power_norm) = if a_k > 0.0 {
+            (
+                f.length() / (a_k * p_y),
+                n * power * area / (shear_power * a_k),
+            )
+        } else {
+            (0.0, 0.0)
+        };
         rows.push((part, band, sector));
         text_rows.push(vec![
             e as f64,

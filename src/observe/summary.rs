@@ -9,7 +9,7 @@
 //! of independent samples they imply.
 
 use super::blocking::mean_and_error;
-use super::steady::{mser_truncation, STEADY_COLUMNS};
+use super::steady::{mser_truncation, BATCH, STEADY_COLUMNS};
 use super::timeseries::{column, Row, CLOCK_COLUMNS, COLUMNS};
 use crate::config::{Config, Transient};
 use serde_json::{json, Map, Value};
@@ -21,12 +21,16 @@ pub struct Window {
     pub from_strain: f64,
     pub to_strain: f64,
     pub method: &'static str,
+    /// MSER cut at its limit (half the rows): the transient may be longer
+    /// than the run can show; run longer.
+    pub at_limit: bool,
 }
 
 /// Where the steady state starts in `rows`.
 pub fn steady_window(rows: &[Row], config: &Config) -> Window {
     let strain = column("strain");
     let to_strain = rows.last().map_or(0.0, |r| r[strain]);
+    let mut at_limit = false;
     let (first_row, method) = match config.output.transient {
         Transient::Fixed => {
             let from = config.output.average_from * config.run.strain;
@@ -51,6 +55,9 @@ pub fn steady_window(rows: &[Row], config: &Config) -> Window {
                 })
                 .max()
                 .unwrap_or(0);
+            // The largest cut mser_truncation can make.
+            let limit = (rows.len() / BATCH) / 2 * BATCH;
+            at_limit = rows.len() >= 4 * BATCH && d >= limit;
             (d, "MSER-5")
         }
     };
@@ -65,6 +72,7 @@ pub fn steady_window(rows: &[Row], config: &Config) -> Window {
         from_strain,
         to_strain,
         method,
+        at_limit,
     }
 }
 
@@ -106,6 +114,7 @@ pub fn averages(rows: &[Row], window: &Window) -> Map<String, Value> {
             "to_strain": window.to_strain,
             "rows": kept.len(),
             "method": window.method,
+            "cut_at_half_the_run": window.at_limit,
         }),
     );
     out

@@ -154,13 +154,17 @@ impl Autocorrelation {
         }
     }
 
-    /// A copy with the sums cleared and the recent frames kept (the next
-    /// block goes on correlating with them).
-    pub fn fresh_block(&self) -> Self {
-        let mut b = self.clone();
-        b.sums.iter_mut().for_each(|s| *s = [0.0; 3]);
-        b.origins.iter_mut().for_each(|o| *o = 0);
-        b
+    /// An empty accumulator for the next block that takes over the recent
+    /// frames (the next block goes on correlating with them; finished
+    /// blocks keep only their sums).
+    pub fn next_block_taking_frames(&mut self) -> Self {
+        Self {
+            interval_strain: self.interval_strain,
+            lags: self.lags,
+            frames: std::mem::take(&mut self.frames),
+            sums: vec![[0.0; 3]; self.lags],
+            origins: vec![0; self.lags],
+        }
     }
 
     /// Rows `(strain lag, C, C_x, C_y, C_z)` normalised by lag 0.

@@ -138,27 +138,45 @@ pub fn resume(
 ) -> Result<Outcome, RunError> {
     let original = read_run_config(dir);
     let Some(loaded) = checkpoint::newest_valid::<RunState>(dir) else {
-        let found = checkpoint::list(dir).len();
+        let found = checkpoint::list(dir);
+        if !found.is_empty() {
+            // Never overwrite a run's outputs because its checkpoints cannot
+            // be read (corrupt, or written by another format version).
+            let reasons: Vec<String> = found
+                .iter()
+                .map(|(_, path)| {
+                    let why = std::fs::read(path)
+                        .map_err(checkpoint::CheckpointError::from)
+                        .and_then(|b| checkpoint::decode::<RunState>(&b).map(|_| ()))
+                        .err()
+                        .map_or("readable".to_string(), |e| e.to_string());
+                    format!("{}: {why}", path.display())
+                })
+                .collect();
+            return Err(RunError::NothingToResume {
+                dir: dir.to_path_buf(),
+                reason: format!(
+                    "none of its checkpoints can be used ({}); to start it again, \
+                     `rodflow run {}/config.toml --out NEW_DIR`",
+                    reasons.join("; "),
+                    dir.display()
+                ),
+            });
+        }
         let text = match &original {
             Some(Ok(text)) => text.clone(),
             _ => {
                 return Err(RunError::NothingToResume {
                     dir: dir.to_path_buf(),
-                    reason: if found > 0 {
-                        format!(
-                            "none of its {found} checkpoints is readable and it has no config.toml"
-                        )
-                    } else {
-                        "it has neither checkpoints nor config.toml".into()
-                    },
+                    reason: "it has neither checkpoints nor config.toml".into(),
                 })
             }
         };
+        // Killed before its first checkpoint: nothing to lose by starting again.
         monitor.message(&format!(
-            "{}: no usable checkpoint ({found} unreadable); starting the run again from config.toml",
+            "{}: no checkpoint yet; starting the run again from config.toml",
             dir.display()
         ));
-        set_aside(&checkpoint::list(dir), monitor)?;
         let config = overrides::resolve(&text, sets)?;
         return run_with(&config, dir, options, monitor);
     };
@@ -195,6 +213,7 @@ pub fn resume(
                 format!(" with {}", sets.join(" "))
             }
         ));
+        let changed = state.config != config.normalised();
         apply_changes(&mut state, &config);
         if state.phase == Phase::Finished {
             monitor.message(&format!(
@@ -206,15 +225,14 @@ pub fn resume(
         write_config(dir, &config)?;
         announce(monitor, &config, threads);
         let files = Files::restore(dir, &state, monitor)?;
-        drive(
-            state,
-            dir,
-            files,
-            Some(loaded.path.clone()),
-            options,
-            threads,
-            monitor,
-        )
+        if files.trajectory.is_none() {
+            // Not restored: the next frame starts a new file.
+            state.trajectory = None;
+        }
+        // A changed configuration is saved at once (no checkpoint argument
+        // makes `drive` write one), so a kill cannot undo it.
+        let last = (!changed).then(|| loaded.path.clone());
+        drive(state, dir, files, last, options, threads, monitor)
     })
 }
 

@@ -48,7 +48,7 @@ impl Schedule {
     }
 
     pub fn sample_due(&self, step: u64) -> bool {
-        (step - self.start) % self.sample_steps == 0 || step == self.end
+        (step - self.start) % self.sample_steps == 0 || step >= self.end
     }
 
     pub fn frame_due(&self, step: u64) -> bool {
