@@ -68,14 +68,16 @@ pub struct ForceScratch {
     predicted: Vec<Predicted>,
 }
 
-/// Evaluate all pairs, write `force`/`torque` of every particle and return
-/// the contact sums.
+/// Evaluate all pairs, write `force`/`torque` of every particle, then (if
+/// `kick` is not 0) kick velocities and angular momenta by `kick` with the
+/// new forces, and return the contact sums.
 pub fn compute_forces<L: ContactLaw>(
     law: &L,
     particles: &mut Particles,
     list: &mut NeighbourList,
     domain: &LeesEdwardsBox,
     dt: f64,
+    kick: f64,
     scratch: &mut ForceScratch,
 ) -> ContactSums {
     let nchunks = list.pairs.len().div_ceil(PAIR_CHUNK);
@@ -119,21 +121,32 @@ pub fn compute_forces<L: ContactLaw>(
     }
 
     let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
+    let p = &mut *particles;
     (
-        particles.force.par_iter_mut(),
-        particles.torque.par_iter_mut(),
+        (p.force.par_iter_mut(), p.torque.par_iter_mut()),
+        (
+            p.vel.par_iter_mut(),
+            p.ang_mom.par_iter_mut(),
+            p.omega.par_iter_mut(),
+        ),
+        (
+            p.mass.par_iter(),
+            p.axis.par_iter(),
+            p.inertia_par.par_iter(),
+            p.inertia_perp.par_iter(),
+        ),
     )
         .into_par_iter()
         .enumerate()
         .with_min_len(256)
-        .for_each(|(k, (f, t))| {
+        .for_each(|(k, ((f, t), (v, l, w), (m, e, ip, it)))| {
             let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
-            for &e in &adj[start[k] as usize..start[k + 1] as usize] {
-                let pair = &pairs[(e >> 1) as usize];
+            for &entry in &adj[start[k] as usize..start[k + 1] as usize] {
+                let pair = &pairs[(entry >> 1) as usize];
                 if !pair.touching() {
                     continue;
                 }
-                if e & 1 == 0 {
+                if entry & 1 == 0 {
                     fs += pair.force;
                     ts += pair.arm_i.cross(pair.force);
                 } else {
@@ -143,6 +156,13 @@ pub fn compute_forces<L: ContactLaw>(
             }
             *f = fs;
             *t = ts;
+            // The second half kick of velocity Verlet, fused into this pass
+            // (the same arithmetic as `integrate::kick`).
+            if kick != 0.0 {
+                *v += fs * (kick / m);
+                *l += ts * kick;
+                *w = omega_from(*l, *e, *ip, *it);
+            }
         });
     total
 }

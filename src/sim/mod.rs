@@ -13,7 +13,8 @@
 //! 4. **neighbours**: rebuild the pair list if the skin may be exhausted;
 //! 5. **forces**: evaluate every pair (contact law, history, dissipation,
 //!    virial) and gather forces and torques per particle;
-//! 6. **kick**: second half kick with the new forces;
+//! 6. **kick**: second half kick with the new forces (fused into the
+//!    force gather pass);
 //! 7. **measurement**: kinetic stress (needed by the barostat) and the
 //!    step's stress tensor.
 //!
@@ -108,6 +109,7 @@ impl Simulation {
             &mut sim.neighbours,
             &sim.domain,
             sim.dt,
+            0.0,
             &mut sim.scratch_pairs,
         );
         sim.measure();
@@ -154,9 +156,9 @@ impl Simulation {
             &mut self.neighbours,
             &self.domain,
             dt,
+            0.5 * dt,
             &mut self.scratch_pairs,
         );
-        integrate::kick(&mut self.particles, 0.5 * dt);
         lap.lap(&mut self.timers.forces);
         if !(self.contacts.max_overlap <= self.max_overlap) {
             return Err(self.overlap_error());
