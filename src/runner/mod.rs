@@ -20,7 +20,7 @@ use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
 use crate::io::gsd::GsdWriter;
 use crate::io::{trajectory, write_atomic};
-use crate::observe::{summary, Observers, Row, Sampler, COLUMNS};
+use crate::observe::{column, summary, Observers, Row, Sampler, COLUMNS};
 use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
 use serde_json::json;
@@ -700,14 +700,6 @@ fn blow_up(
         dir: out.to_path_buf(),
         suggested_dt: 0.5 * dt,
     }
-}
-
-/// Index of a time-series column.
-fn column(name: &str) -> usize {
-    COLUMNS
-        .iter()
-        .position(|c| *c == name)
-        .expect("known column")
 }
 
 fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
