@@ -37,7 +37,7 @@ pub enum Command {
         /// Override a value, e.g. --set contact.friction=0.2 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// No progress bar or log lines.
+        /// No progress bar or log lines (warnings are still shown).
         #[arg(long)]
         quiet: bool,
     },
@@ -50,6 +50,7 @@ pub enum Command {
         /// --set run.dt=0.01, run.strain=40 (longer run), run.threads=1.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// No progress bar or log lines (warnings are still shown).
         #[arg(long)]
         quiet: bool,
     },
