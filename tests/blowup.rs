@@ -64,15 +64,21 @@ fn a_too_long_time_step_is_diagnosed_and_the_run_resumes_with_a_shorter_one() {
     assert!(mu > 0.2 && mu < 1.0, "mu = {mu}");
 }
 
-#[test]
-fn the_state_may_not_change_on_resume() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
+/// A short finished run of 150 rods in `root/run`.
+fn short_finished_run(root: &std::path::Path) -> (Config, std::path::PathBuf) {
+    let out = root.join("run");
     let cfg = Config::from_toml(
         "[particles]\ncount = 150\n[shear]\ninertial_number = 0.3\n[run]\nstrain = 0.2\n",
     )
     .unwrap();
     run(&cfg, &out, &mut Silent).unwrap();
+    (cfg, out)
+}
+
+#[test]
+fn the_state_may_not_change_on_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg, out) = short_finished_run(dir.path());
     let err = resume(
         &out,
         &["contact.friction=0.1".into()],
@@ -100,12 +106,7 @@ fn the_state_may_not_change_on_resume() {
 #[test]
 fn unreadable_checkpoints_are_refused_and_the_outputs_kept() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
-    let cfg = Config::from_toml(
-        "[particles]\ncount = 150\n[shear]\ninertial_number = 0.3\n[run]\nstrain = 0.2\n",
-    )
-    .unwrap();
-    run(&cfg, &out, &mut Silent).unwrap();
+    let (_, out) = short_finished_run(dir.path());
     let before = std::fs::read(out.join("timeseries.csv")).unwrap();
     for entry in std::fs::read_dir(out.join("checkpoints")).unwrap() {
         let path = entry.unwrap().path();

@@ -5,7 +5,7 @@ pub mod progress;
 
 use crate::config::{overrides, template, Config};
 use crate::error::RunError;
-use crate::io::{checkpoint, gsd::GsdWriter, trajectory};
+use crate::io::{checkpoint, trajectory};
 use crate::runner::{self, state::RunState, Options, Outcome};
 use clap::{Parser, Subcommand};
 use miette::{miette, IntoDiagnostic};
@@ -401,12 +401,7 @@ pub fn write_snapshot(sim: &crate::Simulation, config: &Config, out: &Path) -> s
     let mut tmp = out.as_os_str().to_owned();
     tmp.push(".partial");
     let tmp = PathBuf::from(tmp);
-    let mut w = GsdWriter::create(
-        &tmp,
-        &format!("rodflow {}", env!("CARGO_PKG_VERSION")),
-        trajectory::SCHEMA,
-        trajectory::SCHEMA_VERSION,
-    )?;
+    let mut w = trajectory::create(&tmp)?;
     w.write_frame(&trajectory::frame(sim, config, true))?;
     w.sync()?;
     drop(w);

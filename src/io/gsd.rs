@@ -279,14 +279,7 @@ impl GsdWriter {
             .create(true)
             .truncate(true)
             .open(path)?;
-        let mut w = GsdWriter {
-            file,
-            path: path.to_path_buf(),
-            state,
-        };
-        w.rewrite_metadata()?;
-        w.file.sync_all()?;
-        Ok(w)
+        Self::with_metadata(file, path, state)
     }
 
     /// Reopen `path` as it was when the writer had `state`: data written
@@ -305,6 +298,12 @@ impl GsdWriter {
             ));
         }
         file.set_len(state.file_len)?;
+        Self::with_metadata(file, path, state)
+    }
+
+    /// A writer on `file` with the header, index and name list of `state`
+    /// written and synced.
+    fn with_metadata(file: File, path: &Path, state: GsdState) -> io::Result<Self> {
         let mut w = GsdWriter {
             file,
             path: path.to_path_buf(),

@@ -26,13 +26,23 @@
 //!
 //! Single precision, as HOOMD schema 1.4 readers expect.
 
-use super::gsd::Chunk;
+use super::gsd::{Chunk, GsdWriter};
 use crate::config::Config;
 use crate::sim::Simulation;
 use glam::DVec3;
 
 pub const SCHEMA: &str = "hoomd";
 pub const SCHEMA_VERSION: (u16, u16) = (1, 4);
+
+/// A new, empty trajectory file.
+pub fn create(path: &std::path::Path) -> std::io::Result<GsdWriter> {
+    GsdWriter::create(
+        path,
+        &format!("rodflow {}", env!("CARGO_PKG_VERSION")),
+        SCHEMA,
+        SCHEMA_VERSION,
+    )
+}
 
 /// Number of touching pairs of each particle (by index).
 pub fn contact_numbers(sim: &Simulation) -> Vec<u32> {

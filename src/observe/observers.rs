@@ -196,11 +196,10 @@ impl Observers {
         let window = |start: f64, n: usize| json!({"from_strain": start, "blocks": n, "block_strain": self.block_strain});
         if let Some(b) = &self.orientation {
             let (h, start, n) = b.total(from);
-            let rows: Vec<Vec<f64>> = h.table().iter().map(|r| r.to_vec()).collect();
             write_csv(
                 &dir.join("orientation_histograms.csv"),
                 &["angle_deg", "p_theta", "p_phi"],
-                &rows,
+                &h.table(),
             )?;
             files.insert("orientation_histograms.csv".into(), json!({
                 "columns": {
@@ -214,11 +213,10 @@ impl Observers {
         }
         if let Some(b) = &self.velocity {
             let (h, start, n) = b.total(from);
-            let rows: Vec<Vec<f64>> = h.table().iter().map(|r| r.to_vec()).collect();
             write_csv(
                 &dir.join("velocity_distribution.csv"),
                 &["v_over_rms", "p_x", "p_y", "p_z"],
-                &rows,
+                &h.table(),
             )?;
             files.insert("velocity_distribution.csv".into(), json!({
                 "columns": {
@@ -231,11 +229,10 @@ impl Observers {
         }
         if let Some(b) = &self.autocorrelation {
             let (a, start, n) = b.total(from);
-            let rows: Vec<Vec<f64>> = a.table().iter().map(|r| r.to_vec()).collect();
             write_csv(
                 &dir.join("velocity_autocorrelation.csv"),
                 &["strain_lag", "C", "C_x", "C_y", "C_z"],
-                &rows,
+                &a.table(),
             )?;
             files.insert("velocity_autocorrelation.csv".into(), json!({
                 "columns": {
@@ -248,11 +245,10 @@ impl Observers {
         }
         if let Some(b) = &self.deformation {
             let (h, start, n) = b.total(from);
-            let rows: Vec<Vec<f64>> = h.table().iter().map(|r| r.to_vec()).collect();
             write_csv(
                 &dir.join("local_deformation.csv"),
                 &["rate_over_gamma_dot", "p_eps", "p_omega"],
-                &rows,
+                &h.table(),
             )?;
             files.insert(
                 "local_deformation.csv".into(),
@@ -388,7 +384,11 @@ fn write_surface(
     }))
 }
 
-fn write_csv(path: &Path, header: &[&str], rows: &[Vec<f64>]) -> std::io::Result<()> {
+fn write_csv<const K: usize>(
+    path: &Path,
+    header: &[&str],
+    rows: &[[f64; K]],
+) -> std::io::Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(header).expect("in memory");
     for r in rows {

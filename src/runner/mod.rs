@@ -445,12 +445,7 @@ impl Files {
         let io = RunError::io(format!("writing {}", path.display()));
         let first = self.trajectory.is_none();
         if first {
-            let w = GsdWriter::create(
-                &path,
-                &format!("rodflow {}", env!("CARGO_PKG_VERSION")),
-                trajectory::SCHEMA,
-                trajectory::SCHEMA_VERSION,
-            );
+            let w = trajectory::create(&path);
             self.trajectory =
                 Some(w.map_err(RunError::io(format!("creating {}", path.display())))?);
         }
