@@ -12,8 +12,10 @@
 //! - [`prepare`]: placement and compression;
 //! - [`observe`]: stress, time series, summary;
 //! - [`config`], [`runner`], [`io`], [`cli`]: configuration, driving a run, files, command line;
-//! - [`bench`]: the timed workload of `rodflow bench`.
+//! - [`bench`]: the timed workload of `rodflow bench`;
+//! - [`sweep`], [`analysis`], [`plot`]: grids of runs, the mu(I) fits, the paper's figures.
 
+pub mod analysis;
 pub mod bench;
 pub mod cli;
 pub mod config;
@@ -26,9 +28,11 @@ pub mod io;
 pub mod neighbour;
 pub mod observe;
 pub mod particles;
+pub mod plot;
 pub mod prepare;
 pub mod runner;
 pub mod sim;
+pub mod sweep;
 
 pub use config::Config;
 pub use sim::Simulation;

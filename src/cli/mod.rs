@@ -2,6 +2,7 @@
 
 pub mod diagnostics;
 pub mod progress;
+pub mod sweep;
 
 use crate::config::{overrides, template, Config};
 use crate::error::RunError;
@@ -62,6 +63,42 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Run a grid of simulations (a sweep file: a configuration plus
+    /// [sweep.vary] lists), concurrently; run again to go on after a kill.
+    Sweep {
+        /// The sweep file (see examples/small-sweep.toml).
+        file: PathBuf,
+        /// Sweep directory (default: sweeps/<file name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Concurrent runs (default: the file's sweep.jobs, else cores / threads_per_run).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Run again the runs recorded as failed.
+        #[arg(long)]
+        retry_failed: bool,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Fit X(I) = X_c + X_1 I^beta for each (alpha, mu_p, ...) of a sweep:
+    /// writes fits.csv and fits.json into the sweep directory.
+    Fit {
+        /// The sweep directory (holding runs.csv).
+        dir: PathBuf,
+        #[command(flatten)]
+        range: FitRange,
+        /// Quantities to fit (repeatable; default mu, N1_over_p, N2_over_p, phi, z).
+        #[arg(long = "quantity", value_name = "COLUMN")]
+        quantities: Vec<String>,
+    },
+    /// Draw the paper's figures (PNG and SVG) from a sweep into DIR/figures.
+    Plot {
+        /// The sweep directory (holding runs.csv).
+        dir: PathBuf,
+        #[command(flatten)]
+        range: FitRange,
+    },
     /// Print the full default configuration as commented TOML.
     Config,
     /// Time the step on a steady sheared packing (prepared once, then timed).
@@ -98,6 +135,31 @@ pub enum Command {
         #[arg(long, value_name = "CHECKPOINT")]
         state: Option<PathBuf>,
     },
+}
+
+/// The range of inertial numbers the fits use.
+#[derive(clap::Args, Debug)]
+pub struct FitRange {
+    /// Smallest I used in the fits.
+    #[arg(long, default_value_t = 1e-3)]
+    pub i_min: f64,
+    /// Largest I used in the fits.
+    #[arg(long, default_value_t = 1e-1)]
+    pub i_max: f64,
+}
+
+impl FitRange {
+    fn options(&self, quantities: Vec<String>) -> crate::analysis::FitOptions {
+        let mut o = crate::analysis::FitOptions {
+            i_min: self.i_min,
+            i_max: self.i_max,
+            ..Default::default()
+        };
+        if !quantities.is_empty() {
+            o.quantities = quantities;
+        }
+        o
+    }
 }
 
 pub fn main() -> ExitCode {
@@ -190,6 +252,26 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             finish(outcome, &dir, quiet)
         }
         Command::Snapshot { from, out } => snapshot(&from, out),
+        Command::Sweep {
+            file,
+            out,
+            jobs,
+            retry_failed,
+            quiet,
+        } => {
+            let stop = interruptible().stop;
+            if sweep::sweep(&file, out, jobs, retry_failed, quiet, stop)? {
+                Ok(())
+            } else {
+                Err(Failure::Interrupted(String::new()))
+            }
+        }
+        Command::Fit {
+            dir,
+            range,
+            quantities,
+        } => Ok(sweep::fit(&dir, &range.options(quantities))?),
+        Command::Plot { dir, range } => Ok(sweep::plot(&dir, &range.options(Vec::new()))?),
         Command::Bench {
             particles,
             aspect_ratio,

@@ -35,15 +35,23 @@ fn parse_error(e: toml::de::Error) -> ConfigError {
 /// written there.
 pub fn locate(text: &str, key: &str) -> Option<std::ops::Range<usize>> {
     let (section, name) = key.split_once('.')?;
+    locate_path(text, &[section, name])
+}
+
+/// Byte range of the value at the table path `path` (table names, then
+/// the key; dotted keys and `[a.b]` headers are nested tables) of `text`.
+pub fn locate_path(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> {
     let doc = toml::de::DeTable::parse(text).ok()?;
-    let (_, table) = doc
-        .get_ref()
-        .iter()
-        .find(|(k, _)| k.get_ref().as_ref() == section)?;
-    let toml::de::DeValue::Table(table) = table.get_ref() else {
-        return None;
-    };
-    let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+    let mut table = doc.get_ref();
+    let (last, init) = path.split_last()?;
+    for name in init {
+        let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *name)?;
+        let toml::de::DeValue::Table(t) = value.get_ref() else {
+            return None;
+        };
+        table = t;
+    }
+    let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *last)?;
     Some(value.span())
 }
 

@@ -1,0 +1,191 @@
+//! Analysis of a finished (or partly finished) sweep: the `mu(I)` fits of
+//! `rodflow fit` ([`fit`], [`fit_sweep`]).
+
+pub mod fit;
+
+use crate::io::write_atomic;
+use crate::sweep::index::{number, RunsTable};
+use fit::{fit_power_law, Point, PowerLawFit};
+use serde::Serialize;
+use std::path::Path;
+
+/// Quantities fitted by default.
+pub const DEFAULT_QUANTITIES: &[&str] = &["mu", "N1_over_p", "N2_over_p", "phi", "z"];
+pub const INERTIAL_NUMBER: &str = "shear.inertial_number";
+
+/// Which fits to make.
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    pub quantities: Vec<String>,
+    pub i_min: f64,
+    pub i_max: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            quantities: DEFAULT_QUANTITIES.iter().map(|s| s.to_string()).collect(),
+            i_min: 1e-3,
+            i_max: 1e-1,
+        }
+    }
+}
+
+/// The fit of one quantity for one group of runs (same parameters but I).
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupFit {
+    /// The group's parameters (every parameter column but I).
+    pub group: Vec<(String, f64)>,
+    pub quantity: String,
+    /// The points used: (I, mean, stderr).
+    pub points: Vec<Point>,
+    /// `None` with `reason` when the points cannot determine the fit.
+    pub fit: Option<PowerLawFit>,
+    pub reason: Option<String>,
+}
+
+impl GroupFit {
+    pub fn param(&self, key: &str) -> Option<f64> {
+        self.group.iter().find(|(k, _)| k == key).map(|(_, v)| *v)
+    }
+}
+
+/// Group the finished runs of `table` by their parameters other than `I`
+/// and fit every quantity of `options` in each group.
+pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
+    let params: Vec<String> = table
+        .parameters()
+        .into_iter()
+        .filter(|p| p != INERTIAL_NUMBER)
+        .collect();
+    let mut groups: Vec<(Vec<(String, f64)>, Vec<&std::collections::BTreeMap<String, String>>)> =
+        Vec::new();
+    for row in table.done() {
+        let key: Vec<(String, f64)> = params
+            .iter()
+            .map(|p| (p.clone(), number(row, p).unwrap_or(f64::NAN)))
+            .collect();
+        match groups.iter_mut().find(|(k, _)| same(k, &key)) {
+            Some((_, rows)) => rows.push(row),
+            None => groups.push((key, vec![row])),
+        }
+    }
+    groups.sort_by(|a, b| {
+        a.0.iter()
+            .zip(&b.0)
+            .map(|(x, y)| x.1.total_cmp(&y.1))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut out = Vec::new();
+    for (group, rows) in &groups {
+        for q in &options.quantities {
+            let mut points: Vec<Point> = rows
+                .iter()
+                .filter_map(|r| {
+                    let x = number(r, INERTIAL_NUMBER)?;
+                    let y = number(r, q)?;
+                    let sigma = number(r, &format!("{q}_err"))?;
+                    (x >= options.i_min * (1.0 - 1e-9) && x <= options.i_max * (1.0 + 1e-9) && sigma > 0.0)
+                        .then_some(Point { x, y, sigma })
+                })
+                .collect();
+            points.sort_by(|a, b| a.x.total_cmp(&b.x));
+            let fit = fit_power_law(&points);
+            let reason = fit.is_none().then(|| {
+                format!(
+                    "{} points with an error bar in {} <= I <= {}: 3 distinct I are needed",
+                    points.len(),
+                    options.i_min,
+                    options.i_max
+                )
+            });
+            out.push(GroupFit {
+                group: group.clone(),
+                quantity: q.clone(),
+                points,
+                fit,
+                reason,
+            });
+        }
+    }
+    out
+}
+
+fn same(a: &[(String, f64)], b: &[(String, f64)]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.1.to_bits() == y.1.to_bits())
+}
+
+/// Fit the sweep in `dir` and write `dir/fits.csv` and `dir/fits.json`.
+pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, String> {
+    let table = RunsTable::read(dir)?;
+    let fits = fit_table(&table, options);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let params: Vec<String> = fits
+        .first()
+        .map(|f| f.group.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    let mut header = params.clone();
+    header.extend(
+        [
+            "quantity", "X_c", "X_c_err", "X_1", "X_1_err", "beta", "beta_err", "chi2", "dof",
+            "chi2_per_dof", "p_value", "points", "I_min", "I_max", "note",
+        ]
+        .map(String::from),
+    );
+    let csv_err = |e: csv::Error| e.to_string();
+    w.write_record(&header).map_err(csv_err)?;
+    for f in &fits {
+        let mut rec: Vec<String> = f.group.iter().map(|(_, v)| v.to_string()).collect();
+        rec.push(f.quantity.clone());
+        let (lo, hi) = (
+            f.points.first().map_or(f64::NAN, |p| p.x),
+            f.points.last().map_or(f64::NAN, |p| p.x),
+        );
+        match &f.fit {
+            Some(p) => {
+                rec.extend(
+                    [p.x_c, p.x_c_err, p.x_1, p.x_1_err, p.beta, p.beta_err, p.chi2]
+                        .map(|x| x.to_string()),
+                );
+                rec.push(p.dof.to_string());
+                rec.push(if p.dof > 0 {
+                    (p.chi2 / p.dof as f64).to_string()
+                } else {
+                    String::new()
+                });
+                rec.push(p.p_value.to_string());
+                rec.push(f.points.len().to_string());
+                rec.push(lo.to_string());
+                rec.push(hi.to_string());
+                rec.push(if p.beta_at_bound {
+                    format!("beta at the bound of [{}, {}]", fit::BETA_MIN, fit::BETA_MAX)
+                } else if p.dof == 0 {
+                    "3 points: exact fit, no goodness-of-fit test".to_string()
+                } else {
+                    String::new()
+                });
+            }
+            None => {
+                rec.extend(std::iter::repeat_n(String::new(), 10));
+                rec.push(f.points.len().to_string());
+                rec.push(lo.to_string());
+                rec.push(hi.to_string());
+                rec.push(f.reason.clone().unwrap_or_default());
+            }
+        }
+        w.write_record(&rec).map_err(csv_err)?;
+    }
+    let bytes = w.into_inner().map_err(|e| e.to_string())?;
+    write_atomic(&dir.join("fits.csv"), &bytes).map_err(|e| format!("writing fits.csv: {e}"))?;
+    let json = serde_json::json!({
+        "model": "X(I) = X_c + X_1 I^beta, weighted by 1/stderr^2 of the steady-state means",
+        "I_range": [options.i_min, options.i_max],
+        "beta_range": [fit::BETA_MIN, fit::BETA_MAX],
+        "fits": fits,
+    });
+    let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
+    write_atomic(&dir.join("fits.json"), text.as_bytes())
+        .map_err(|e| format!("writing fits.json: {e}"))?;
+    Ok(fits)
+}

@@ -1,0 +1,234 @@
+//! `rodflow sweep`, `rodflow fit`, `rodflow plot`: the grid of runs, its
+//! progress display and its error messages.
+
+use crate::analysis::{fit_sweep, FitOptions};
+use crate::config::overrides::locate_path;
+use crate::error::ConfigError;
+use crate::sweep::{self, Overview, SpecError, Status, SweepMonitor, SweepOptions, SweepSpec};
+use indicatif::{ProgressBar, ProgressStyle};
+use miette::{miette, LabeledSpan, MietteDiagnostic, NamedSource, Report};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Progress of a sweep on stderr: a bar on a terminal, a line every 10 s
+/// otherwise.
+struct SweepTerminal {
+    quiet: bool,
+    bar: Option<ProgressBar>,
+    last: Mutex<Option<Instant>>,
+}
+
+fn hms(s: f64) -> String {
+    if !s.is_finite() {
+        return "?".into();
+    }
+    let s = s.round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+}
+
+fn line(o: &Overview) -> String {
+    let running: Vec<String> = o
+        .running
+        .iter()
+        .map(|(n, f)| format!("{n} {:.0}%", 100.0 * f))
+        .collect();
+    format!(
+        "{}/{} done, {} failed, running {} [{}], {} left ({} jobs x {} threads)",
+        o.done,
+        o.total,
+        o.failed,
+        o.running.len(),
+        running.join(", "),
+        hms(o.remaining),
+        o.jobs,
+        o.threads_per_run
+    )
+}
+
+impl SweepMonitor for SweepTerminal {
+    fn update(&self, o: &Overview) {
+        if self.quiet {
+            return;
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_length(o.total as u64);
+            bar.set_position((o.done + o.failed) as u64);
+            bar.set_message(line(o));
+            return;
+        }
+        let mut last = self.last.lock().expect("lock");
+        if last.is_none_or(|t| t.elapsed() > Duration::from_secs(10)) {
+            *last = Some(Instant::now());
+            eprintln!("{}", line(o));
+        }
+    }
+
+    fn message(&self, run: &str, text: &str) {
+        let text = format!("{run}: {text}");
+        match &self.bar {
+            Some(b) => b.println(text),
+            None => eprintln!("{text}"),
+        }
+    }
+}
+
+/// A sweep-file error as a diagnostic pointing into the sweep file.
+fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
+    let at = |message: String, span: Option<std::ops::Range<usize>>, label: &str| {
+        let mut d = MietteDiagnostic::new(message)
+            .with_help("see the sweep-file format in README.md or examples/small-sweep.toml");
+        if let Some(span) = span {
+            d = d.with_label(LabeledSpan::at(span, label.to_string()));
+            return Report::new(d).with_source_code(NamedSource::new(name.to_string(), spec_text.to_string()));
+        }
+        Report::new(d)
+    };
+    match e {
+        SpecError::Parse { message, span } => at(format!("invalid sweep file {name}"), span.clone(), message),
+        SpecError::Value { path, message } => {
+            let p: Vec<&str> = path.iter().map(String::as_str).collect();
+            at(message.clone(), locate_path(spec_text, &p), "here")
+        }
+        SpecError::Run { run, error } => {
+            let key = match error {
+                ConfigError::OutOfRange { key, .. } => Some(key.clone()),
+                ConfigError::Override { arg, .. } => arg.split_once('=').map(|(k, _)| k.trim().to_string()),
+                ConfigError::Parse { .. } => None,
+            };
+            let span = key.and_then(|k| {
+                let parts: Vec<&str> = k.split('.').collect();
+                let mut vary = vec!["sweep", "vary"];
+                vary.extend(&parts);
+                locate_path(spec_text, &vary)
+                    .or_else(|| locate_path(spec_text, &["sweep", "vary", &k]))
+                    .or_else(|| locate_path(spec_text, &parts))
+            });
+            at(format!("run {run}: {error}"), span, "this value")
+        }
+        SpecError::Io { .. } => at(e.to_string(), None, ""),
+    }
+}
+
+/// `rodflow sweep FILE`: exit code 130 when interrupted.
+pub fn sweep(
+    file: &Path,
+    out: Option<PathBuf>,
+    jobs: usize,
+    retry_failed: bool,
+    quiet: bool,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+) -> Result<bool, Report> {
+    let text = std::fs::read_to_string(file).map_err(|e| miette!("reading {}: {e}", file.display()))?;
+    let name = file.display().to_string();
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let spec = SweepSpec::parse(&text, &name, dir).map_err(|e| spec_report(&e, &text, &name))?;
+    let runs = spec.plan().map_err(|e| spec_report(&e, &text, &name))?;
+    let out = out.unwrap_or_else(|| {
+        PathBuf::from("sweeps").join(file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned()))
+    });
+    if !quiet {
+        eprintln!(
+            "sweep {}: {} runs into {}",
+            file.display(),
+            runs.len(),
+            out.display()
+        );
+    }
+    let monitor = SweepTerminal {
+        quiet,
+        bar: (!quiet && std::io::stderr().is_terminal()).then(|| {
+            let b = ProgressBar::new(runs.len() as u64);
+            b.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"));
+            b
+        }),
+        last: Mutex::new(None),
+    };
+    let options = SweepOptions {
+        jobs,
+        retry_failed,
+        stop,
+    };
+    let outcome = sweep::run_sweep(&spec, &out, &options, &monitor).map_err(|e| match e {
+        sweep::SweepError::Spec(s) => spec_report(&s, &text, &name),
+        other => miette!("{other}"),
+    })?;
+    if let Some(b) = &monitor.bar {
+        b.finish_and_clear();
+    }
+    let done = outcome.count(Status::Done);
+    let failed = outcome.count(Status::Failed);
+    println!(
+        "{}: {done} of {} runs done, {failed} failed; index in {}",
+        out.display(),
+        outcome.runs.len(),
+        out.join("runs.csv").display()
+    );
+    for (name, status, error) in &outcome.runs {
+        if *status == Status::Failed {
+            println!("  failed {name}: {}", error.as_deref().unwrap_or("?"));
+        }
+    }
+    if outcome.interrupted {
+        eprintln!(
+            "interrupted: every running run wrote a checkpoint; `rodflow sweep {} --out {}` goes on",
+            file.display(),
+            out.display()
+        );
+        return Ok(false);
+    }
+    if failed > 0 {
+        println!(
+            "failed runs are skipped when the sweep is started again; add --retry-failed to run them again"
+        );
+    } else if done == outcome.runs.len() {
+        println!(
+            "next: rodflow fit {0} && rodflow plot {0}",
+            out.display()
+        );
+    }
+    Ok(true)
+}
+
+pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
+    let fits = fit_sweep(dir, options).map_err(|e| miette!("{e}"))?;
+    let ok = fits.iter().filter(|f| f.fit.is_some()).count();
+    for f in &fits {
+        let group: Vec<String> = f.group.iter().map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k))).collect();
+        match &f.fit {
+            Some(p) => println!(
+                "{:<28} {:<10} X_c = {:.4} ± {:.4}, X_1 = {:.4} ± {:.4}, beta = {:.3} ± {:.3}, chi2/dof = {}, p = {:.3}",
+                group.join(" "),
+                f.quantity,
+                p.x_c,
+                p.x_c_err,
+                p.x_1,
+                p.x_1_err,
+                p.beta,
+                p.beta_err,
+                if p.dof > 0 { format!("{:.2}/{}", p.chi2, p.dof) } else { "-".into() },
+                p.p_value
+            ),
+            None => println!("{:<28} {:<10} no fit: {}", group.join(" "), f.quantity, f.reason.as_deref().unwrap_or("")),
+        }
+    }
+    println!(
+        "{ok} of {} fits written to {} and {}",
+        fits.len(),
+        dir.join("fits.csv").display(),
+        dir.join("fits.json").display()
+    );
+    Ok(())
+}
+
+pub fn plot(dir: &Path, options: &FitOptions) -> Result<(), Report> {
+    let report = crate::plot::plot_sweep(dir, options).map_err(|e| miette!("{e}"))?;
+    for s in &report.skipped {
+        eprintln!("{s}");
+    }
+    for p in &report.written {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,664 @@
+//! `rodflow plot DIR`: the figures of Nagy et al. (2020) from a sweep
+//! directory, as PNG and SVG in `DIR/figures/`.
+//!
+//! Which runs each panel uses (the paper's choices, adapted to the grid):
+//! "alpha = 2" is the aspect ratio of the sweep nearest to 2, the
+//! "quasistatic" panels use the fits of `analysis::fit_sweep` (the fit
+//! range is the `FitOptions`), and panels the paper shows at `I = 1e-3`
+//! use the smallest `I` of the sweep. Runs that differ in other varied
+//! keys than alpha, mu_p and I are not told apart: the first one found is
+//! used. A panel without data is left out, a figure without any panel is
+//! skipped, each with a message.
+
+pub mod chart;
+
+use crate::analysis::{fit::PowerLawFit, fit_table, FitOptions, GroupFit, INERTIAL_NUMBER};
+use crate::sweep::index::{number, RunsTable};
+use chart::{level_set, ColourMap, Figure, Panel, Series};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+const ALPHA: &str = "particles.aspect_ratio";
+const FRICTION: &str = "contact.friction";
+
+/// What `plot_sweep` did.
+#[derive(Debug, Default)]
+pub struct PlotReport {
+    pub written: Vec<PathBuf>,
+    /// One line per figure or panel left out, saying why.
+    pub skipped: Vec<String>,
+}
+
+struct Run {
+    name: String,
+    alpha: f64,
+    mup: f64,
+    i: f64,
+    row: BTreeMap<String, String>,
+}
+
+struct Data {
+    dir: PathBuf,
+    runs: Vec<Run>,
+    fits: Vec<GroupFit>,
+}
+
+fn distinct(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+fn nearest(values: &[f64], target: f64) -> Option<f64> {
+    values
+        .iter()
+        .copied()
+        .min_by(|a, b| (a - target).abs().total_cmp(&(b - target).abs()))
+}
+
+fn quantity_label(q: &str) -> &str {
+    match q {
+        "mu" => "μ = σxy/p",
+        "N1_over_p" => "N₁/p",
+        "N2_over_p" => "N₂/p",
+        "phi" => "φ",
+        "z" => "z",
+        _ => q,
+    }
+}
+
+impl Data {
+    fn alphas(&self) -> Vec<f64> {
+        distinct(self.runs.iter().map(|r| r.alpha))
+    }
+    fn mups(&self) -> Vec<f64> {
+        distinct(self.runs.iter().map(|r| r.mup))
+    }
+    fn is(&self) -> Vec<f64> {
+        distinct(self.runs.iter().map(|r| r.i))
+    }
+
+    fn find(&self, alpha: f64, mup: f64, i: f64) -> Option<&Run> {
+        self.runs
+            .iter()
+            .find(|r| r.alpha == alpha && r.mup == mup && r.i == i)
+    }
+
+    /// `(mean, stderr)` of a summary column.
+    fn value(run: &Run, q: &str) -> Option<(f64, f64)> {
+        let y = number(&run.row, q)?;
+        Some((y, number(&run.row, &format!("{q}_err")).unwrap_or(f64::NAN)))
+    }
+
+    /// Points `(x, y, err)` of quantity `q` over the runs selected by `keep`,
+    /// with `x` taken by `x`.
+    fn points(&self, q: &str, keep: impl Fn(&Run) -> bool, x: impl Fn(&Run) -> f64) -> Vec<(f64, f64, f64)> {
+        let mut p: Vec<(f64, f64, f64)> = self
+            .runs
+            .iter()
+            .filter(|r| keep(r))
+            .filter_map(|r| Self::value(r, q).map(|(y, e)| (x(r), y, e)))
+            .collect();
+        p.sort_by(|a, b| a.0.total_cmp(&b.0));
+        p.dedup_by(|a, b| a.0 == b.0);
+        p
+    }
+
+    fn fit(&self, alpha: f64, mup: f64, q: &str) -> Option<&PowerLawFit> {
+        self.fits
+            .iter()
+            .find(|f| f.quantity == q && f.param(ALPHA) == Some(alpha) && f.param(FRICTION) == Some(mup))
+            .and_then(|f| f.fit.as_ref())
+    }
+
+    /// A distribution file of a run: its header and numeric rows.
+    fn table(&self, run: &Run, file: &str) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
+        let path = self.dir.join("runs").join(&run.name).join(file);
+        let mut r = csv::Reader::from_path(path).ok()?;
+        let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
+        let rows: Vec<Vec<f64>> = r
+            .records()
+            .filter_map(Result::ok)
+            .map(|rec| rec.iter().map(|s| s.parse().unwrap_or(f64::NAN)).collect())
+            .collect();
+        (!rows.is_empty()).then_some((header, rows))
+    }
+
+    fn column(&self, run: &Run, file: &str, x: &str, y: &str) -> Vec<(f64, f64)> {
+        let Some((h, rows)) = self.table(run, file) else {
+            return Vec::new();
+        };
+        let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y)) else {
+            return Vec::new();
+        };
+        rows.iter().map(|r| (r[ix], r[iy])).collect()
+    }
+}
+
+fn mup_label(m: f64) -> String {
+    format!("μp = {m}")
+}
+
+fn alpha_label(a: f64) -> String {
+    format!("α = {a}")
+}
+
+/// At most `n` values spread over `v` (first, last and between).
+fn spread(v: &[f64], n: usize) -> Vec<f64> {
+    if v.len() <= n {
+        return v.to_vec();
+    }
+    let mut out: Vec<f64> = (0..n)
+        .map(|k| v[(k * (v.len() - 1) + (n - 1) / 2) / (n - 1)])
+        .collect();
+    out.dedup();
+    out
+}
+
+fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| (lo.ln() + (hi / lo).ln() * k as f64 / (n - 1) as f64).exp())
+        .collect()
+}
+
+/// Fig. 2: mu, N1/p, N2/p against I (alpha = 2), their quasistatic limits
+/// against alpha, and against mu_p (alpha = 2).
+fn fig2(d: &Data) -> Vec<Panel> {
+    let (alphas, mups) = (d.alphas(), d.mups());
+    let Some(a2) = nearest(&alphas, 2.0) else {
+        return Vec::new();
+    };
+    let qs = ["mu", "N1_over_p", "N2_over_p"];
+    let mut panels = Vec::new();
+    for (k, q) in qs.iter().enumerate() {
+        let mut p = Panel::new(
+            format!("({}) {} against I, α = {a2}", ["a", "b", "c"][k], quantity_label(q)),
+            "I",
+            quantity_label(q),
+        )
+        .log_x();
+        for (c, &m) in mups.iter().enumerate() {
+            let pts = d.points(q, |r| r.alpha == a2 && r.mup == m, |r| r.i);
+            if let (Some(f), Some(lo), Some(hi)) = (d.fit(a2, m, q), pts.first(), pts.last()) {
+                let xs = log_space(lo.0, hi.0, 40);
+                p.series.push(Series::line("", c, xs.iter().map(|&x| (x, f.eval(x))).collect()));
+            }
+            p.series.push(Series::markers(mup_label(m), c, pts));
+        }
+        panels.push(p);
+    }
+    for (k, q) in qs.iter().enumerate() {
+        let mut p = Panel::new(
+            format!("({}) quasistatic {}_c against α", ["d", "e", "f"][k], quantity_label(q)),
+            "α",
+            format!("{}  (I → 0)", quantity_label(q)),
+        );
+        for (c, &m) in mups.iter().enumerate() {
+            let pts: Vec<(f64, f64, f64)> = alphas
+                .iter()
+                .filter_map(|&a| d.fit(a, m, q).map(|f| (a, f.x_c, f.x_c_err)))
+                .collect();
+            p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+        }
+        panels.push(p);
+    }
+    for (k, q) in qs.iter().enumerate() {
+        let mut p = Panel::new(
+            format!("({}) quasistatic {}_c against μp, α = {a2}", ["g", "h", "i"][k], quantity_label(q)),
+            "μp",
+            format!("{}  (I → 0)", quantity_label(q)),
+        )
+        .log_x();
+        let pts: Vec<(f64, f64, f64)> = mups
+            .iter()
+            .filter_map(|&m| d.fit(a2, m, q).map(|f| (m, f.x_c, f.x_c_err)))
+            .collect();
+        p.series.push(Series::markers("", 0, pts).with_line());
+        panels.push(p);
+    }
+    panels
+}
+
+/// Fig. 3: alignment angle and circular variances against alpha (smallest
+/// I), and against mu_p for alpha = 2.
+fn fig3(d: &Data) -> Vec<Panel> {
+    let (alphas, mups, is) = (d.alphas(), d.mups(), d.is());
+    let (Some(&i0), Some(a2)) = (is.first(), nearest(&alphas, 2.0)) else {
+        return Vec::new();
+    };
+    let qs = [
+        ("theta", "⟨θ⟩ (degrees)"),
+        ("var_2theta", "Var[2θ]"),
+        ("var_2phi", "Var[2φ]"),
+    ];
+    let mut panels = Vec::new();
+    for (k, (q, label)) in qs.iter().enumerate() {
+        let mut p = Panel::new(format!("({}) {label} against α, I = {i0}", ["a", "b", "c"][k]), "α", *label);
+        for (c, &m) in mups.iter().enumerate() {
+            let pts = d.points(q, |r| r.mup == m && r.i == i0, |r| r.alpha);
+            p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+        }
+        panels.push(p);
+    }
+    for (k, (q, label)) in qs.iter().enumerate() {
+        let mut p = Panel::new(
+            format!("({}) {label} against μp, α = {a2}, I = {i0}", ["d", "e", "f"][k]),
+            "μp",
+            *label,
+        )
+        .log_x();
+        let pts = d.points(q, |r| r.alpha == a2 && r.i == i0, |r| r.mup);
+        p.series.push(Series::markers("", 0, pts).with_line());
+        panels.push(p);
+    }
+    panels
+}
+
+/// Fig. 4: quasistatic volume fraction and coordination against alpha.
+fn fig4(d: &Data) -> Vec<Panel> {
+    let (alphas, mups) = (d.alphas(), d.mups());
+    [("phi", "(a) φ_c against α"), ("z", "(b) z_c against α")]
+        .iter()
+        .map(|(q, title)| {
+            let mut p = Panel::new(*title, "α", format!("{}  (I → 0)", quantity_label(q)));
+            for (c, &m) in mups.iter().enumerate() {
+                let pts: Vec<(f64, f64, f64)> = alphas
+                    .iter()
+                    .filter_map(|&a| d.fit(a, m, q).map(|f| (a, f.x_c, f.x_c_err)))
+                    .collect();
+                p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+            }
+            p
+        })
+        .collect()
+}
+
+/// Nodes (log10 I, log10 mu_p) and the collisional fraction on them for
+/// one alpha (NaN where a run is missing).
+fn regime_grid(d: &Data, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
+    let is = d.is();
+    let mups: Vec<f64> = d.mups().into_iter().filter(|&m| m > 0.0).collect();
+    let grid = mups
+        .iter()
+        .map(|&m| {
+            is.iter()
+                .map(|&i| {
+                    d.find(alpha, m, i)
+                        .and_then(|r| number(&r.row, "collisional_fraction"))
+                        .unwrap_or(f64::NAN)
+                })
+                .collect()
+        })
+        .collect();
+    (
+        is.iter().map(|x| x.log10()).collect(),
+        mups.iter().map(|x| x.log10()).collect(),
+        grid,
+    )
+}
+
+/// Cell edges around nodes: midpoints, half a spacing beyond the ends.
+fn edges(nodes: &[f64]) -> Vec<f64> {
+    let n = nodes.len();
+    if n == 1 {
+        return vec![nodes[0] - 0.25, nodes[0] + 0.25];
+    }
+    let mut e = vec![nodes[0] - 0.5 * (nodes[1] - nodes[0])];
+    e.extend(nodes.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    e.push(nodes[n - 1] + 0.5 * (nodes[n - 1] - nodes[n - 2]));
+    e
+}
+
+/// Fig. 5: the dissipation regimes.
+fn fig5(d: &Data) -> Vec<Panel> {
+    let alphas = d.alphas();
+    let Some(a2) = nearest(&alphas, 2.0) else {
+        return Vec::new();
+    };
+    let mut panels = Vec::new();
+    let (xs, ys, grid) = regime_grid(d, a2);
+    let (ex, ey) = (edges(&xs), edges(&ys));
+    let mut cells = Vec::new();
+    for (j, row) in grid.iter().enumerate() {
+        for (i, &v) in row.iter().enumerate() {
+            if v.is_finite() {
+                cells.push((
+                    vec![(ex[i], ey[j]), (ex[i + 1], ey[j]), (ex[i + 1], ey[j + 1]), (ex[i], ey[j + 1])],
+                    v,
+                ));
+            }
+        }
+    }
+    let mut a = Panel::new(
+        format!("(a) collisional fraction of the dissipation, α = {a2} (line: 50 %)"),
+        "I",
+        "μp",
+    )
+    .log_x()
+    .log_y();
+    a.map = Some(ColourMap {
+        cells,
+        range: (0.0, 1.0),
+        label: "P_coll / (P_coll + P_slide)".into(),
+        contour: level_set(&xs, &ys, &grid, 0.5),
+        equal_aspect: false,
+    });
+    panels.push(a);
+    let mut b = Panel::new("(b) 50 % level set of the collisional fraction", "I", "μp")
+        .log_x()
+        .log_y();
+    for (c, &alpha) in alphas.iter().enumerate() {
+        let (xs, ys, grid) = regime_grid(d, alpha);
+        for (k, (p, q)) in level_set(&xs, &ys, &grid, 0.5).into_iter().enumerate() {
+            let label = if k == 0 { alpha_label(alpha) } else { String::new() };
+            b.series.push(Series::line(
+                label,
+                c,
+                vec![(10f64.powf(p.0), 10f64.powf(p.1)), (10f64.powf(q.0), 10f64.powf(q.1))],
+            ));
+        }
+    }
+    panels.push(b);
+    for (k, (q, label)) in [("mu_coll", "μ_coll"), ("mu_slide", "μ_slide")].iter().enumerate() {
+        let mut p = Panel::new(
+            format!("({}) {} against I, α = {a2}", ["c", "d"][k], if k == 0 { "collisional contribution μ_coll" } else { "sliding contribution μ_slide" }),
+            "I",
+            *label,
+        )
+        .log_x()
+        .log_y();
+        for (c, &m) in d.mups().iter().enumerate() {
+            let pts = d.points(q, |r| r.alpha == a2 && r.mup == m, |r| r.i);
+            p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+        }
+        panels.push(p);
+    }
+    panels
+}
+
+/// Fig. 6: velocity fluctuations.
+fn fig6(d: &Data) -> Vec<Panel> {
+    let (alphas, mups, is) = (d.alphas(), d.mups(), d.is());
+    let (Some(&i0), Some(&i1), Some(a2)) = (is.first(), is.last(), nearest(&alphas, 2.0)) else {
+        return Vec::new();
+    };
+    let v2 = "⟨v*²⟩/(γ̇d)²";
+    let mut a = Panel::new(format!("(a) velocity variance against μp, I = {i0}"), "μp", v2)
+        .log_x()
+        .log_y();
+    for (c, &al) in alphas.iter().enumerate() {
+        let pts = d.points("v2", |r| r.alpha == al && r.i == i0, |r| r.mup);
+        a.series.push(Series::markers(alpha_label(al), c, pts).with_line());
+    }
+    let mut b = Panel::new(
+        format!("(b) distribution of v*ₓ, α = {a2}, I = {i0}"),
+        "v*ₓ / rms(v*ₓ)",
+        "pdf",
+    )
+    .log_y();
+    for (c, &m) in mups.iter().enumerate() {
+        if let Some(r) = d.find(a2, m, i0) {
+            let pts = d.column(r, "velocity_distribution.csv", "v_over_rms", "p_x");
+            b.series.push(Series::line(mup_label(m), c, pts.into_iter().filter(|p| p.1 > 0.0).collect()));
+        }
+    }
+    let mut cpanel = Panel::new(format!("(c) velocity variance against I, α = {a2}"), "I", v2)
+        .log_x()
+        .log_y();
+    for (c, &m) in mups.iter().enumerate() {
+        let pts = d.points("v2", |r| r.alpha == a2 && r.mup == m, |r| r.i);
+        cpanel.series.push(Series::markers(mup_label(m), c, pts).with_line());
+    }
+    let mut dp = Panel::new(
+        format!("(d) autocorrelation of v*, α = {a2}: I = {i0} (solid), {i1} (dashed)"),
+        "γ̇ t",
+        "C(t)",
+    );
+    for (c, &m) in spread(&mups, 3).iter().enumerate() {
+        for (k, &i) in [i0, i1].iter().enumerate() {
+            if k == 1 && i1 == i0 {
+                continue;
+            }
+            if let Some(r) = d.find(a2, m, i) {
+                let pts = d.column(r, "velocity_autocorrelation.csv", "strain_lag", "C");
+                let s = Series::line(if k == 0 { mup_label(m) } else { String::new() }, c, pts);
+                dp.series.push(if k == 1 { s.dashed() } else { s });
+            }
+        }
+    }
+    vec![a, b, cpanel, dp]
+}
+
+/// Fig. 8: local deformation.
+fn fig8(d: &Data) -> Vec<Panel> {
+    let (alphas, mups, is) = (d.alphas(), d.mups(), d.is());
+    let (Some(&i0), Some(a2)) = (is.first(), nearest(&alphas, 2.0)) else {
+        return Vec::new();
+    };
+    let mut a = Panel::new(
+        format!("(a) local ε̇_loc (solid), ω_loc (dashed), α = {a2}, I = {i0}"),
+        "rate / γ̇",
+        "pdf",
+    )
+    .log_y();
+    for (c, &m) in mups.iter().enumerate() {
+        if let Some(r) = d.find(a2, m, i0) {
+            let keep = |v: Vec<(f64, f64)>| v.into_iter().filter(|p| p.1 > 0.0).collect::<Vec<_>>();
+            a.series.push(Series::line(
+                mup_label(m),
+                c,
+                keep(d.column(r, "local_deformation.csv", "rate_over_gamma_dot", "p_eps")),
+            ));
+            a.series.push(
+                Series::line("", c, keep(d.column(r, "local_deformation.csv", "rate_over_gamma_dot", "p_omega"))).dashed(),
+            );
+        }
+    }
+    let mut b = Panel::new(format!("(b) widths against μp, α = {a2}, I = {i0}"), "μp", "standard deviation / γ̇")
+        .log_x();
+    b.series.push(
+        Series::markers("ε̇_loc", 0, d.points("eps_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup)).with_line(),
+    );
+    b.series.push(
+        Series::markers("ω_loc", 1, d.points("omega_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup))
+            .with_line()
+            .dashed(),
+    );
+    vec![a, b]
+}
+
+/// The surface map of a run drawn on the grain's profile: per (part,
+/// band) the area-weighted mean over the azimuth sectors of `column`.
+fn surface_cells(d: &Data, run: &Run, column: &str) -> Vec<(Vec<(f64, f64)>, f64)> {
+    let Some((h, rows)) = d.table(run, "surface_map.csv") else {
+        return Vec::new();
+    };
+    // The `part` column is text: read the file again for it.
+    let path = d.dir.join("runs").join(&run.name).join("surface_map.csv");
+    let Ok(mut reader) = csv::Reader::from_path(path) else {
+        return Vec::new();
+    };
+    let parts: Vec<String> = reader
+        .records()
+        .filter_map(Result::ok)
+        .map(|r| r.get(1).unwrap_or("").to_string())
+        .collect();
+    let col = |name: &str| h.iter().position(|c| c == name);
+    let (Some(band), Some(lo), Some(hi), Some(area), Some(value)) =
+        (col("band"), col("range_min"), col("range_max"), col("area"), col(column))
+    else {
+        return Vec::new();
+    };
+    let mut acc: BTreeMap<(String, i64), (f64, f64, f64, f64)> = BTreeMap::new();
+    for (r, part) in rows.iter().zip(&parts) {
+        let e = acc
+            .entry((part.clone(), r[band] as i64))
+            .or_insert((r[lo], r[hi], 0.0, 0.0));
+        e.2 += r[value] * r[area];
+        e.3 += r[area];
+    }
+    let (rad, half) = (0.5, 0.5 * (run.alpha - 1.0));
+    let inner = 0.6 * rad;
+    let mut cells = Vec::new();
+    for ((part, _), (lo, hi, sum, a)) in acc {
+        if a <= 0.0 {
+            continue;
+        }
+        let v = sum / a;
+        match part.as_str() {
+            "belt" => {
+                for s in [1.0, -1.0] {
+                    cells.push((
+                        vec![(lo, s * inner), (hi, s * inner), (hi, s * rad), (lo, s * rad)],
+                        v,
+                    ));
+                }
+            }
+            cap => {
+                let sign = if cap == "top_cap" { 1.0 } else { -1.0 };
+                for s in [1.0, -1.0] {
+                    let arc = |rho: f64| -> Vec<(f64, f64)> {
+                        (0..=8)
+                            .map(|k| {
+                                let t = (lo + (hi - lo) * k as f64 / 8.0).to_radians();
+                                (sign * (half + rho * t.cos()), s * rho * t.sin())
+                            })
+                            .collect()
+                    };
+                    let mut poly = arc(rad);
+                    poly.extend(arc(inner).into_iter().rev());
+                    cells.push((poly, v));
+                }
+            }
+        }
+    }
+    cells
+}
+
+/// Fig. 9: force and dissipation maps on the grain surface (one figure
+/// per aspect ratio, the paper's alpha = 1.3 and 2 or the nearest).
+fn fig9(d: &Data, alpha: f64) -> Vec<Panel> {
+    let (mups, is) = (d.mups(), d.is());
+    let Some(&i0) = is.first() else {
+        return Vec::new();
+    };
+    let columns = [
+        ("force_norm", "|⟨F_k⟩| / (A_k p)"),
+        ("power_norm", "N⟨P_k⟩A / (σxy γ̇ V A_k)"),
+    ];
+    let chosen = spread(&mups, 4);
+    let maps: Vec<Vec<Vec<(Vec<(f64, f64)>, f64)>>> = chosen
+        .iter()
+        .map(|&m| {
+            columns
+                .iter()
+                .map(|(c, _)| d.find(alpha, m, i0).map(|r| surface_cells(d, r, c)).unwrap_or_default())
+                .collect()
+        })
+        .collect();
+    let mut panels = Vec::new();
+    for (k, (_, label)) in columns.iter().enumerate() {
+        let hi = maps
+            .iter()
+            .flat_map(|m| m[k].iter().map(|c| c.1))
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+        for (j, &m) in chosen.iter().enumerate() {
+            let mut p = Panel::new(format!("{}, μp = {m}", if k == 0 { "force" } else { "dissipation" }), "", "");
+            p.map = Some(ColourMap {
+                cells: maps[j][k].clone(),
+                range: (0.0, hi.max(1e-12)),
+                label: label.to_string(),
+                contour: Vec::new(),
+                equal_aspect: true,
+            });
+            panels.push(p);
+        }
+    }
+    // Row-major with two columns: force and dissipation side by side.
+    let n = chosen.len();
+    (0..n)
+        .flat_map(|j| [panels[j].clone(), panels[n + j].clone()])
+        .collect()
+}
+
+/// Draw every figure the sweep in `dir` has data for into `dir/figures`.
+pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String> {
+    let table = RunsTable::read(dir)?;
+    let mut fit_options = options.clone();
+    for q in ["mu", "N1_over_p", "N2_over_p", "phi", "z"] {
+        if !fit_options.quantities.iter().any(|x| x == q) {
+            fit_options.quantities.push(q.to_string());
+        }
+    }
+    let fits = fit_table(&table, &fit_options);
+    let runs: Vec<Run> = table
+        .done()
+        .filter_map(|row| {
+            Some(Run {
+                name: row.get("run")?.clone(),
+                alpha: number(row, ALPHA)?,
+                mup: number(row, FRICTION)?,
+                i: number(row, INERTIAL_NUMBER)?,
+                row: row.clone(),
+            })
+        })
+        .collect();
+    let mut report = PlotReport::default();
+    if runs.is_empty() {
+        return Err(format!(
+            "{} has no finished run in runs.csv: nothing to plot",
+            dir.display()
+        ));
+    }
+    let data = Data {
+        dir: dir.to_path_buf(),
+        runs,
+        fits,
+    };
+    let out = dir.join("figures");
+    std::fs::create_dir_all(&out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    let alphas = data.alphas();
+    let mut figures: Vec<(String, String, Vec<Panel>, usize, (u32, u32))> = vec![
+        ("fig2_rheology".into(), "Rheology: μ(I), N₁/p, N₂/p and their quasistatic limits".into(), fig2(&data), 3, (520, 380)),
+        ("fig3_orientation".into(), "Shear alignment and orientational order".into(), fig3(&data), 3, (520, 380)),
+        ("fig4_packing".into(), "Quasistatic volume fraction and coordination number".into(), fig4(&data), 2, (520, 380)),
+        ("fig5_regimes".into(), "Dissipation regimes".into(), fig5(&data), 2, (600, 420)),
+        ("fig6_velocity".into(), "Velocity fluctuations".into(), fig6(&data), 2, (560, 400)),
+        ("fig8_deformation".into(), "Local deformation on mesoscopic scales".into(), fig8(&data), 2, (560, 400)),
+    ];
+    let mut shapes: Vec<f64> = [1.3, 2.0].iter().filter_map(|&t| nearest(&alphas, t)).collect();
+    shapes.dedup();
+    for a in shapes {
+        figures.push((
+            format!("fig9_surface_alpha{a}"),
+            format!("Force and dissipation on the grain surface, α = {a}, I = {}", data.is()[0]),
+            fig9(&data, a),
+            2,
+            (420, 230),
+        ));
+    }
+    for (name, title, panels, columns, size) in figures {
+        let (keep, drop): (Vec<Panel>, Vec<Panel>) = panels.into_iter().partition(Panel::has_data);
+        for p in &drop {
+            report
+                .skipped
+                .push(format!("{name}: panel \"{}\" left out: no data in the sweep", p.title));
+        }
+        if keep.is_empty() {
+            report
+                .skipped
+                .push(format!("{name}: skipped: the sweep has no data for any of its panels"));
+            continue;
+        }
+        let figure = Figure {
+            title,
+            panels: keep,
+            columns,
+            panel_size: size,
+        };
+        report.written.extend(chart::save(&figure, &out.join(&name))?);
+    }
+    Ok(report)
+}

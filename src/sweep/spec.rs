@@ -1,0 +1,448 @@
+//! The sweep file: a run configuration (its sections fix values for every
+//! run) plus a `[sweep]` table naming the values to vary.
+//!
+//! ```toml
+//! [sweep]
+//! base = "base.toml"          # optional, relative to this file; default: built-in
+//! jobs = 0                    # concurrent runs; 0: cores / threads_per_run
+//! threads_per_run = 1
+//!
+//! [sweep.vary]                # the grid is the product of these lists
+//! particles.aspect_ratio = [1.0, 2.0]
+//! contact.friction = [0.01, 0.4]
+//! shear.inertial_number = { from = 1e-3, to = 1e-1, count = 5, log = true }
+//!
+//! [particles]                 # fixed for every run, as in a run config
+//! count = 300
+//! ```
+//!
+//! Range values are rounded to 4 significant digits (`1e-3, 3.162e-3, ...`).
+
+use crate::config::{overrides, Config};
+use crate::error::ConfigError;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum SpecError {
+    #[error("invalid sweep file: {message}")]
+    Parse {
+        message: String,
+        span: Option<std::ops::Range<usize>>,
+    },
+    /// A bad value at `path` of the sweep file (table names, then the key).
+    #[error("{message}")]
+    Value { path: Vec<String>, message: String },
+    #[error("reading {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The configuration of one run of the grid is invalid.
+    #[error("run {run}: {error}")]
+    Run { run: String, error: ConfigError },
+}
+
+/// One varied key and its values, in the order they are run.
+#[derive(Clone, Debug)]
+pub struct Axis {
+    pub key: String,
+    pub values: Vec<toml::Value>,
+}
+
+/// A parsed sweep file.
+#[derive(Clone, Debug)]
+pub struct SweepSpec {
+    /// The sweep file's text and shown name (for diagnostics).
+    pub text: String,
+    pub name: String,
+    /// The base configuration's text ("" for the built-in default) and name.
+    pub base_text: String,
+    pub base_name: String,
+    /// `section.key=value` fixed by the sweep file's own sections.
+    pub fixed: Vec<String>,
+    pub axes: Vec<Axis>,
+    /// Concurrent runs (0: cores / threads_per_run).
+    pub jobs: usize,
+    pub threads_per_run: usize,
+}
+
+/// One run of the grid.
+#[derive(Clone, Debug)]
+pub struct PlannedRun {
+    /// Directory name, from the varied values, e.g. `alpha2_mup0.4_I0.01`.
+    pub name: String,
+    /// The varied `(key, value)` of this run, in axis order.
+    pub params: Vec<(String, toml::Value)>,
+    /// Every `--set` that makes its configuration from the base.
+    pub sets: Vec<String>,
+    pub config: Config,
+}
+
+/// Keys put first in run names, with their short names.
+const ALIASES: &[(&str, &str)] = &[
+    ("particles.aspect_ratio", "alpha"),
+    ("contact.friction", "mup"),
+    ("shear.inertial_number", "I"),
+];
+
+impl SweepSpec {
+    /// Read the sweep file at `path` (and its base file, if named).
+    pub fn read(path: &Path) -> Result<Self, SpecError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        Self::parse(&text, &path.display().to_string(), dir)
+    }
+
+    /// Parse sweep-file `text`; a `base` file is looked for relative to `dir`.
+    pub fn parse(text: &str, name: &str, dir: &Path) -> Result<Self, SpecError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| SpecError::Parse {
+            message: e.message().to_string(),
+            span: e.span(),
+        })?;
+        let value_error = |path: &[&str], message: String| SpecError::Value {
+            path: path.iter().map(|s| s.to_string()).collect(),
+            message,
+        };
+        let Some(toml::Value::Table(sweep)) = table.get("sweep") else {
+            return Err(value_error(
+                &[],
+                "a sweep file needs a [sweep] table with [sweep.vary] listing the values to vary"
+                    .into(),
+            ));
+        };
+        for key in sweep.keys() {
+            if !["base", "jobs", "threads_per_run", "vary"].contains(&key.as_str()) {
+                return Err(value_error(
+                    &["sweep", key],
+                    format!(
+                        "unknown key `sweep.{key}`: allowed are base, jobs, threads_per_run, vary"
+                    ),
+                ));
+            }
+        }
+        let count = |key: &str, default: i64, min: i64| -> Result<usize, SpecError> {
+            match sweep.get(key) {
+                None => Ok(default as usize),
+                Some(toml::Value::Integer(n)) if *n >= min => Ok(*n as usize),
+                Some(v) => Err(value_error(
+                    &["sweep", key],
+                    format!("`sweep.{key}` = {v} is out of range: allowed is an integer >= {min}"),
+                )),
+            }
+        };
+        let jobs = count("jobs", 0, 0)?;
+        let threads_per_run = count("threads_per_run", 1, 1)?;
+        let (base_text, base_name) = match sweep.get("base") {
+            None => (String::new(), "the built-in default".to_string()),
+            Some(toml::Value::String(file)) => {
+                let path = dir.join(file);
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    value_error(
+                        &["sweep", "base"],
+                        format!("cannot read the base configuration {}: {e}", path.display()),
+                    )
+                })?;
+                (text, path.display().to_string())
+            }
+            Some(v) => {
+                return Err(value_error(
+                    &["sweep", "base"],
+                    format!("`sweep.base` = {v}: expected a file name"),
+                ))
+            }
+        };
+        let mut fixed = Vec::new();
+        for (section, value) in &table {
+            if section == "sweep" {
+                continue;
+            }
+            let toml::Value::Table(keys) = value else {
+                return Err(value_error(
+                    &[section],
+                    format!("`{section}` must be a section of the run configuration, e.g. [particles]"),
+                ));
+            };
+            for (key, v) in keys {
+                fixed.push(format!("{section}.{key}={v}"));
+            }
+        }
+        let mut axes = Vec::new();
+        match sweep.get("vary") {
+            Some(toml::Value::Table(vary)) => collect_axes(vary, "", &mut axes)?,
+            _ => {
+                return Err(value_error(
+                    &["sweep"],
+                    "missing [sweep.vary]: list the values of at least one key, e.g. \
+                     contact.friction = [0.1, 0.4]"
+                        .into(),
+                ))
+            }
+        }
+        // Run names and the grid's order: alpha, mu_p, I first (slowest to
+        // fastest), then the other keys alphabetically.
+        axes.sort_by_key(|a| (rank(&a.key), a.key.clone()));
+        if axes.is_empty() {
+            return Err(value_error(
+                &["sweep", "vary"],
+                "[sweep.vary] lists no key to vary".into(),
+            ));
+        }
+        Ok(Self {
+            text: text.to_string(),
+            name: name.to_string(),
+            base_text,
+            base_name,
+            fixed,
+            axes,
+            jobs,
+            threads_per_run,
+        })
+    }
+
+    /// Every run of the grid (the first axis varies slowest), each
+    /// configuration validated.
+    pub fn plan(&self) -> Result<Vec<PlannedRun>, SpecError> {
+        let total: usize = self.axes.iter().map(|a| a.values.len()).product();
+        let mut runs = Vec::with_capacity(total);
+        for mut k in 0..total {
+            let mut pick = vec![0; self.axes.len()];
+            for (a, axis) in self.axes.iter().enumerate().rev() {
+                pick[a] = k % axis.values.len();
+                k /= axis.values.len();
+            }
+            let params: Vec<(String, toml::Value)> = self
+                .axes
+                .iter()
+                .zip(&pick)
+                .map(|(a, &i)| (a.key.clone(), a.values[i].clone()))
+                .collect();
+            let name = params
+                .iter()
+                .map(|(k, v)| short_name(k, v))
+                .collect::<Vec<_>>()
+                .join("_");
+            let mut sets = self.fixed.clone();
+            sets.extend(params.iter().map(|(k, v)| format!("{k}={v}")));
+            let config = overrides::resolve(&self.base_text, &sets).map_err(|error| {
+                SpecError::Run {
+                    run: name.clone(),
+                    error,
+                }
+            })?;
+            runs.push(PlannedRun {
+                name,
+                params,
+                sets,
+                config,
+            });
+        }
+        let mut names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(SpecError::Value {
+                path: vec!["sweep".into(), "vary".into()],
+                message: format!("two runs would both be named {}: a value is repeated", w[0]),
+            });
+        }
+        Ok(runs)
+    }
+}
+
+fn rank(key: &str) -> usize {
+    ALIASES
+        .iter()
+        .position(|(a, _)| *a == key)
+        .unwrap_or(ALIASES.len())
+}
+
+fn collect_axes(table: &toml::Table, prefix: &str, axes: &mut Vec<Axis>) -> Result<(), SpecError> {
+    for (k, v) in table {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        let path = || {
+            let mut p = vec!["sweep".to_string(), "vary".to_string()];
+            p.extend(key.split('.').map(str::to_string));
+            p
+        };
+        let values = match v {
+            toml::Value::Array(values) if !values.is_empty() => values.clone(),
+            toml::Value::Table(t) if t.contains_key("from") => range(t).map_err(|message| {
+                SpecError::Value {
+                    path: path(),
+                    message: format!("`sweep.vary.{key}`: {message}"),
+                }
+            })?,
+            toml::Value::Table(t) => {
+                collect_axes(t, &key, axes)?;
+                continue;
+            }
+            _ => {
+                return Err(SpecError::Value {
+                    path: path(),
+                    message: format!(
+                        "`sweep.vary.{key}` = {v}: expected a non-empty list of values or a range \
+                         {{ from = .., to = .., count = .., log = true|false }}"
+                    ),
+                })
+            }
+        };
+        if key.split('.').count() != 2 {
+            return Err(SpecError::Value {
+                path: path(),
+                message: format!("`{key}` must be section.key, e.g. contact.friction"),
+            });
+        }
+        axes.push(Axis { key, values });
+    }
+    Ok(())
+}
+
+/// `{ from, to, count, log }` as a list of values.
+fn range(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
+    for k in t.keys() {
+        if !["from", "to", "count", "log"].contains(&k.as_str()) {
+            return Err(format!("unknown key `{k}` in a range: allowed are from, to, count, log"));
+        }
+    }
+    let number = |k: &str| -> Result<f64, String> {
+        match t.get(k) {
+            Some(toml::Value::Float(x)) => Ok(*x),
+            Some(toml::Value::Integer(n)) => Ok(*n as f64),
+            _ => Err(format!("a range needs a number `{k}`")),
+        }
+    };
+    let (from, to) = (number("from")?, number("to")?);
+    let count = match t.get("count") {
+        Some(toml::Value::Integer(n)) if *n >= 1 => *n as usize,
+        _ => return Err("a range needs `count`, an integer >= 1".into()),
+    };
+    let log = match t.get("log") {
+        None => false,
+        Some(toml::Value::Boolean(b)) => *b,
+        Some(_) => return Err("`log` must be true or false".into()),
+    };
+    if log && (from <= 0.0 || to <= 0.0) {
+        return Err("a log range needs from > 0 and to > 0".into());
+    }
+    Ok((0..count)
+        .map(|i| {
+            let f = if count == 1 {
+                0.0
+            } else {
+                i as f64 / (count - 1) as f64
+            };
+            let x = if log {
+                (from.ln() + f * (to.ln() - from.ln())).exp()
+            } else {
+                from + f * (to - from)
+            };
+            toml::Value::Float(round_significant(x, 4))
+        })
+        .collect())
+}
+
+/// `x` rounded to `digits` significant digits.
+pub fn round_significant(x: f64, digits: usize) -> f64 {
+    format!("{:.*e}", digits.saturating_sub(1), x)
+        .parse()
+        .unwrap_or(x)
+}
+
+/// `alpha2`, `mup0.4`, `I0.001`, `count300`: the short name of a key and
+/// its value, safe in a file name.
+fn short_name(key: &str, value: &toml::Value) -> String {
+    let head = ALIASES
+        .iter()
+        .find(|(k, _)| *k == key)
+        .map(|(_, a)| a.to_string())
+        .unwrap_or_else(|| key.rsplit('.').next().unwrap_or(key).to_string());
+    let v = match value {
+        toml::Value::Float(x) => format!("{x}"),
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    };
+    let v: String = v
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "+-.".contains(c) {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    format!("{head}{v}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SPEC: &str = r#"
+[sweep]
+jobs = 2
+[sweep.vary]
+shear.inertial_number = { from = 1e-3, to = 1e-1, count = 3, log = true }
+contact.friction = [0.1, 1.0]
+particles.aspect_ratio = [2.0]
+[particles]
+count = 300
+[run]
+strain = 2.0
+"#;
+
+    #[test]
+    fn grid_names_and_sets() {
+        let spec = SweepSpec::parse(SPEC, "s.toml", Path::new(".")).unwrap();
+        assert_eq!(spec.jobs, 2);
+        let runs = spec.plan().unwrap();
+        assert_eq!(runs.len(), 6);
+        let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names[0], "alpha2_mup0.1_I0.001");
+        assert!(names.contains(&"alpha2_mup1_I0.01"), "{names:?}");
+        assert!(names.contains(&"alpha2_mup0.1_I0.1"), "{names:?}");
+        for r in &runs {
+            assert_eq!(r.config.particles.count, 300);
+            assert_eq!(r.config.run.strain, 2.0);
+            assert_eq!(r.config.particles.aspect_ratio, 2.0);
+        }
+        // alpha slowest, then mu_p, then I fastest.
+        assert_eq!(runs[1].config.shear.inertial_number, 0.01);
+        assert_eq!(runs[2].config.shear.inertial_number, 0.1);
+        assert_eq!(runs[3].config.contact.friction, 1.0);
+        assert_eq!(runs[3].config.shear.inertial_number, 0.001);
+    }
+
+    #[test]
+    fn log_ranges_are_rounded() {
+        let t: toml::Table = toml::from_str("from = 1e-3\nto = 1e-1\ncount = 5\nlog = true").unwrap();
+        let v: Vec<f64> = range(&t).unwrap().iter().map(|v| v.as_float().unwrap()).collect();
+        assert_eq!(v, vec![0.001, 0.003162, 0.01, 0.03162, 0.1]);
+    }
+
+    #[test]
+    fn bad_specs_name_the_key() {
+        let err = |text: &str| {
+            SweepSpec::parse(text, "s.toml", Path::new("."))
+                .and_then(|s| s.plan().map(|_| s))
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(err("[particles]\ncount = 3").contains("[sweep]"));
+        assert!(err("[sweep]\njobs = 1").contains("missing [sweep.vary]"));
+        assert!(err("[sweep]\nfoo = 1\n[sweep.vary]\ncontact.friction = [1.0]").contains("sweep.foo"));
+        assert!(err("[sweep.vary]\ncontact.friction = 0.1").contains("expected a non-empty list"));
+        assert!(err("[sweep.vary]\nshear.inertial_number = { from = 0, to = 1, count = 3, log = true }")
+            .contains("log range"));
+        let e = err("[sweep.vary]\ncontact.friction = [0.1, -0.5]");
+        assert!(e.contains("run mup-0.5") && e.contains("contact.friction"), "{e}");
+        assert!(err("[sweep.vary]\ncontact.friction = [0.1, 0.1]").contains("repeated"));
+    }
+}
