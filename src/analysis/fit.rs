@@ -320,11 +320,17 @@ mod tests {
         for k in 0..3 {
             let one = within[k] as f64 / trials as f64;
             let two = within2[k] as f64 / trials as f64;
-            assert!((0.58..0.78).contains(&one), "parameter {k}: {one} within 1 sigma");
+            assert!(
+                (0.58..0.78).contains(&one),
+                "parameter {k}: {one} within 1 sigma"
+            );
             assert!(two > 0.9, "parameter {k}: {two} within 2 sigma");
         }
         let frac = low_p as f64 / trials as f64;
-        assert!((0.05..0.17).contains(&frac), "p < 0.1 in {frac} of the fits");
+        assert!(
+            (0.05..0.17).contains(&frac),
+            "p < 0.1 in {frac} of the fits"
+        );
     }
 
     #[test]

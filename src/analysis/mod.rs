@@ -58,8 +58,10 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
         .into_iter()
         .filter(|p| p != INERTIAL_NUMBER)
         .collect();
-    let mut groups: Vec<(Vec<(String, f64)>, Vec<&std::collections::BTreeMap<String, String>>)> =
-        Vec::new();
+    let mut groups: Vec<(
+        Vec<(String, f64)>,
+        Vec<&std::collections::BTreeMap<String, String>>,
+    )> = Vec::new();
     for row in table.done() {
         let key: Vec<(String, f64)> = params
             .iter()
@@ -86,7 +88,9 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
                     let x = number(r, INERTIAL_NUMBER)?;
                     let y = number(r, q)?;
                     let sigma = number(r, &format!("{q}_err"))?;
-                    (x >= options.i_min * (1.0 - 1e-9) && x <= options.i_max * (1.0 + 1e-9) && sigma > 0.0)
+                    (x >= options.i_min * (1.0 - 1e-9)
+                        && x <= options.i_max * (1.0 + 1e-9)
+                        && sigma > 0.0)
                         .then_some(Point { x, y, sigma })
                 })
                 .collect();
@@ -128,8 +132,21 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
     let mut header = params.clone();
     header.extend(
         [
-            "quantity", "X_c", "X_c_err", "X_1", "X_1_err", "beta", "beta_err", "chi2", "dof",
-            "chi2_per_dof", "p_value", "points", "I_min", "I_max", "note",
+            "quantity",
+            "X_c",
+            "X_c_err",
+            "X_1",
+            "X_1_err",
+            "beta",
+            "beta_err",
+            "chi2",
+            "dof",
+            "chi2_per_dof",
+            "p_value",
+            "points",
+            "I_min",
+            "I_max",
+            "note",
         ]
         .map(String::from),
     );
@@ -145,8 +162,10 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
         match &f.fit {
             Some(p) => {
                 rec.extend(
-                    [p.x_c, p.x_c_err, p.x_1, p.x_1_err, p.beta, p.beta_err, p.chi2]
-                        .map(|x| x.to_string()),
+                    [
+                        p.x_c, p.x_c_err, p.x_1, p.x_1_err, p.beta, p.beta_err, p.chi2,
+                    ]
+                    .map(|x| x.to_string()),
                 );
                 rec.push(p.dof.to_string());
                 rec.push(if p.dof > 0 {
@@ -159,7 +178,11 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
                 rec.push(lo.to_string());
                 rec.push(hi.to_string());
                 rec.push(if p.beta_at_bound {
-                    format!("beta at the bound of [{}, {}]", fit::BETA_MIN, fit::BETA_MAX)
+                    format!(
+                        "beta at the bound of [{}, {}]",
+                        fit::BETA_MIN,
+                        fit::BETA_MAX
+                    )
                 } else if p.dof == 0 {
                     "3 points: exact fit, no goodness-of-fit test".to_string()
                 } else {

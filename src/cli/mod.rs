@@ -170,6 +170,7 @@ pub fn main() -> ExitCode {
             eprintln!("{text}");
             ExitCode::from(130)
         }
+        Err(Failure::Partial) => ExitCode::from(2),
         Err(Failure::Report(r)) => {
             eprintln!("{r:?}");
             ExitCode::FAILURE
@@ -179,6 +180,8 @@ pub fn main() -> ExitCode {
 
 enum Failure {
     Interrupted(String),
+    /// Finished, but some of the work failed (a sweep's runs): exit code 2.
+    Partial,
     Report(miette::Report),
 }
 
@@ -260,10 +263,10 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             quiet,
         } => {
             let stop = interruptible().stop;
-            if sweep::sweep(&file, out, jobs, retry_failed, quiet, stop)? {
-                Ok(())
-            } else {
-                Err(Failure::Interrupted(String::new()))
+            match sweep::sweep(&file, out, jobs, retry_failed, quiet, stop)? {
+                sweep::Ended::Complete => Ok(()),
+                sweep::Ended::WithFailures => Err(Failure::Partial),
+                sweep::Ended::Interrupted => Err(Failure::Interrupted(String::new())),
             }
         }
         Command::Fit {

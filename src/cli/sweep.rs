@@ -81,12 +81,15 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
             .with_help("see the sweep-file format in README.md or examples/small-sweep.toml");
         if let Some(span) = span {
             d = d.with_label(LabeledSpan::at(span, label.to_string()));
-            return Report::new(d).with_source_code(NamedSource::new(name.to_string(), spec_text.to_string()));
+            return Report::new(d)
+                .with_source_code(NamedSource::new(name.to_string(), spec_text.to_string()));
         }
         Report::new(d)
     };
     match e {
-        SpecError::Parse { message, span } => at(format!("invalid sweep file {name}"), span.clone(), message),
+        SpecError::Parse { message, span } => {
+            at(format!("invalid sweep file {name}"), span.clone(), message)
+        }
         SpecError::Value { path, message } => {
             let p: Vec<&str> = path.iter().map(String::as_str).collect();
             at(message.clone(), locate_path(spec_text, &p), "here")
@@ -94,7 +97,9 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
         SpecError::Run { run, error } => {
             let key = match error {
                 ConfigError::OutOfRange { key, .. } => Some(key.clone()),
-                ConfigError::Override { arg, .. } => arg.split_once('=').map(|(k, _)| k.trim().to_string()),
+                ConfigError::Override { arg, .. } => {
+                    arg.split_once('=').map(|(k, _)| k.trim().to_string())
+                }
                 ConfigError::Parse { .. } => None,
             };
             let span = key.and_then(|k| {
@@ -111,7 +116,14 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
     }
 }
 
-/// `rodflow sweep FILE`: exit code 130 when interrupted.
+/// How `rodflow sweep` ended: exit code 0, 2 and 130.
+pub enum Ended {
+    Complete,
+    WithFailures,
+    Interrupted,
+}
+
+/// `rodflow sweep FILE`.
 pub fn sweep(
     file: &Path,
     out: Option<PathBuf>,
@@ -119,14 +131,18 @@ pub fn sweep(
     retry_failed: bool,
     quiet: bool,
     stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-) -> Result<bool, Report> {
-    let text = std::fs::read_to_string(file).map_err(|e| miette!("reading {}: {e}", file.display()))?;
+) -> Result<Ended, Report> {
+    let text =
+        std::fs::read_to_string(file).map_err(|e| miette!("reading {}: {e}", file.display()))?;
     let name = file.display().to_string();
     let dir = file.parent().unwrap_or(Path::new("."));
     let spec = SweepSpec::parse(&text, &name, dir).map_err(|e| spec_report(&e, &text, &name))?;
     let runs = spec.plan().map_err(|e| spec_report(&e, &text, &name))?;
     let out = out.unwrap_or_else(|| {
-        PathBuf::from("sweeps").join(file.file_stem().map_or("sweep".into(), |s| s.to_string_lossy().into_owned()))
+        PathBuf::from("sweeps").join(
+            file.file_stem()
+                .map_or("sweep".into(), |s| s.to_string_lossy().into_owned()),
+        )
     });
     if !quiet {
         eprintln!(
@@ -140,7 +156,9 @@ pub fn sweep(
         quiet,
         bar: (!quiet && std::io::stderr().is_terminal()).then(|| {
             let b = ProgressBar::new(runs.len() as u64);
-            b.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"));
+            b.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"),
+            );
             b
         }),
         last: Mutex::new(None),
@@ -176,26 +194,31 @@ pub fn sweep(
             file.display(),
             out.display()
         );
-        return Ok(false);
+        return Ok(Ended::Interrupted);
     }
     if failed > 0 {
         println!(
             "failed runs are skipped when the sweep is started again; add --retry-failed to run them again"
         );
     } else if done == outcome.runs.len() {
-        println!(
-            "next: rodflow fit {0} && rodflow plot {0}",
-            out.display()
-        );
+        println!("next: rodflow fit {0} && rodflow plot {0}", out.display());
     }
-    Ok(true)
+    Ok(if failed > 0 {
+        Ended::WithFailures
+    } else {
+        Ended::Complete
+    })
 }
 
 pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
     let fits = fit_sweep(dir, options).map_err(|e| miette!("{e}"))?;
     let ok = fits.iter().filter(|f| f.fit.is_some()).count();
     for f in &fits {
-        let group: Vec<String> = f.group.iter().map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k))).collect();
+        let group: Vec<String> = f
+            .group
+            .iter()
+            .map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k)))
+            .collect();
         match &f.fit {
             Some(p) => println!(
                 "{:<28} {:<10} X_c = {:.4} ± {:.4}, X_1 = {:.4} ± {:.4}, beta = {:.3} ± {:.3}, chi2/dof = {}, p = {:.3}",

@@ -81,7 +81,11 @@ pub struct Panel {
 }
 
 impl Panel {
-    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
         Self {
             title: title.into(),
             x_label: x_label.into(),
@@ -219,12 +223,14 @@ pub fn save(figure: &Figure, stem: &Path) -> Result<Vec<PathBuf>, String> {
     {
         let root = BitMapBackend::new(&tmp_png, size).into_drawing_area();
         draw(&root, figure, rows, cols)?;
-        root.present().map_err(|e| format!("{}: {e}", png.display()))?;
+        root.present()
+            .map_err(|e| format!("{}: {e}", png.display()))?;
     }
     {
         let root = SVGBackend::new(&tmp_svg, size).into_drawing_area();
         draw(&root, figure, rows, cols)?;
-        root.present().map_err(|e| format!("{}: {e}", svg.display()))?;
+        root.present()
+            .map_err(|e| format!("{}: {e}", svg.display()))?;
     }
     for (tmp, path) in [(&tmp_png, &png), (&tmp_svg, &svg)] {
         std::fs::rename(tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -253,11 +259,17 @@ fn draw<DB: DrawingBackend>(
 fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         return None;
     }
-    let pad = if hi > lo { 0.06 * (hi - lo) } else { 0.1 * lo.abs().max(1e-3) };
+    let pad = if hi > lo {
+        0.06 * (hi - lo)
+    } else {
+        0.1 * lo.abs().max(1e-3)
+    };
     Some((lo - pad, hi + pad))
 }
 
@@ -291,12 +303,24 @@ fn draw_panel<DB: DrawingBackend>(
     let mut xs: Vec<f64> = Vec::new();
     let mut ys: Vec<f64> = Vec::new();
     for s in &panel.series {
-        for &(x, y, e) in &s.points {
+        for &(x, y, _) in &s.points {
             xs.push(panel.fx(x));
             ys.push(panel.fy(y));
+        }
+    }
+    // Error bars widen the range only up to the spread of the values: a
+    // badly determined point (a poor fit's limit) must not flatten the rest;
+    // its bar is cut at the frame.
+    let span = bounds(ys.iter().copied()).map_or(0.0, |(lo, hi)| hi - lo);
+    for s in &panel.series {
+        for &(_, y, e) in &s.points {
             if e.is_finite() {
-                ys.push(panel.fy(y + e));
-                ys.push(panel.fy(y - e));
+                for v in [panel.fy(y + e), panel.fy(y - e)] {
+                    let c = panel.fy(y);
+                    if (v - c).abs() <= span.max(0.05 * c.abs()) {
+                        ys.push(v);
+                    }
+                }
             }
         }
     }
@@ -347,7 +371,10 @@ fn draw_panel<DB: DrawingBackend>(
         let (lo, hi) = m.range;
         for (poly, v) in &m.cells {
             let t = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
-            chart.draw_series(std::iter::once(Polygon::new(poly.clone(), viridis(t).filled())))?;
+            chart.draw_series(std::iter::once(Polygon::new(
+                poly.clone(),
+                viridis(t).filled(),
+            )))?;
         }
         for &(a, b) in &m.contour {
             chart.draw_series(std::iter::once(PathElement::new(
@@ -433,7 +460,11 @@ fn draw_panel<DB: DrawingBackend>(
     }
     if let (Some(bar), Some(m)) = (bar_area, &panel.map) {
         let (lo, hi) = m.range;
-        let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) };
+        let (lo, hi) = if hi > lo {
+            (lo, hi)
+        } else {
+            (lo - 0.5, lo + 0.5)
+        };
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(30)
             .margin_bottom(40)
@@ -453,7 +484,10 @@ fn draw_panel<DB: DrawingBackend>(
         cb.draw_series((0..n).map(|i| {
             let a = lo + (hi - lo) * i as f64 / n as f64;
             let b = lo + (hi - lo) * (i + 1) as f64 / n as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], viridis((i as f64 + 0.5) / n as f64).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                viridis((i as f64 + 0.5) / n as f64).filled(),
+            )
         }))?;
     }
     Ok(())

@@ -93,7 +93,12 @@ impl Data {
 
     /// Points `(x, y, err)` of quantity `q` over the runs selected by `keep`,
     /// with `x` taken by `x`.
-    fn points(&self, q: &str, keep: impl Fn(&Run) -> bool, x: impl Fn(&Run) -> f64) -> Vec<(f64, f64, f64)> {
+    fn points(
+        &self,
+        q: &str,
+        keep: impl Fn(&Run) -> bool,
+        x: impl Fn(&Run) -> f64,
+    ) -> Vec<(f64, f64, f64)> {
         let mut p: Vec<(f64, f64, f64)> = self
             .runs
             .iter()
@@ -108,7 +113,9 @@ impl Data {
     fn fit(&self, alpha: f64, mup: f64, q: &str) -> Option<&PowerLawFit> {
         self.fits
             .iter()
-            .find(|f| f.quantity == q && f.param(ALPHA) == Some(alpha) && f.param(FRICTION) == Some(mup))
+            .find(|f| {
+                f.quantity == q && f.param(ALPHA) == Some(alpha) && f.param(FRICTION) == Some(mup)
+            })
             .and_then(|f| f.fit.as_ref())
     }
 
@@ -129,10 +136,19 @@ impl Data {
         let Some((h, rows)) = self.table(run, file) else {
             return Vec::new();
         };
-        let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y)) else {
+        let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
+        else {
             return Vec::new();
         };
         rows.iter().map(|r| (r[ix], r[iy])).collect()
+    }
+}
+
+/// The bare symbol of a quantity, for "quasistatic limit of ..." titles.
+fn symbol(q: &str) -> &str {
+    match q {
+        "mu" => "μ",
+        other => quantity_label(other),
     }
 }
 
@@ -173,7 +189,11 @@ fn fig2(d: &Data) -> Vec<Panel> {
     let mut panels = Vec::new();
     for (k, q) in qs.iter().enumerate() {
         let mut p = Panel::new(
-            format!("({}) {} against I, α = {a2}", ["a", "b", "c"][k], quantity_label(q)),
+            format!(
+                "({}) {} against I, α = {a2}",
+                ["a", "b", "c"][k],
+                quantity_label(q)
+            ),
             "I",
             quantity_label(q),
         )
@@ -182,7 +202,11 @@ fn fig2(d: &Data) -> Vec<Panel> {
             let pts = d.points(q, |r| r.alpha == a2 && r.mup == m, |r| r.i);
             if let (Some(f), Some(lo), Some(hi)) = (d.fit(a2, m, q), pts.first(), pts.last()) {
                 let xs = log_space(lo.0, hi.0, 40);
-                p.series.push(Series::line("", c, xs.iter().map(|&x| (x, f.eval(x))).collect()));
+                p.series.push(Series::line(
+                    "",
+                    c,
+                    xs.iter().map(|&x| (x, f.eval(x))).collect(),
+                ));
             }
             p.series.push(Series::markers(mup_label(m), c, pts));
         }
@@ -190,24 +214,33 @@ fn fig2(d: &Data) -> Vec<Panel> {
     }
     for (k, q) in qs.iter().enumerate() {
         let mut p = Panel::new(
-            format!("({}) quasistatic {}_c against α", ["d", "e", "f"][k], quantity_label(q)),
+            format!(
+                "({}) quasistatic limit of {} against α",
+                ["d", "e", "f"][k],
+                symbol(q)
+            ),
             "α",
-            format!("{}  (I → 0)", quantity_label(q)),
+            format!("{} (I → 0)", symbol(q)),
         );
         for (c, &m) in mups.iter().enumerate() {
             let pts: Vec<(f64, f64, f64)> = alphas
                 .iter()
                 .filter_map(|&a| d.fit(a, m, q).map(|f| (a, f.x_c, f.x_c_err)))
                 .collect();
-            p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+            p.series
+                .push(Series::markers(mup_label(m), c, pts).with_line());
         }
         panels.push(p);
     }
     for (k, q) in qs.iter().enumerate() {
         let mut p = Panel::new(
-            format!("({}) quasistatic {}_c against μp, α = {a2}", ["g", "h", "i"][k], quantity_label(q)),
+            format!(
+                "({}) quasistatic limit of {} against μp, α = {a2}",
+                ["g", "h", "i"][k],
+                symbol(q)
+            ),
             "μp",
-            format!("{}  (I → 0)", quantity_label(q)),
+            format!("{} (I → 0)", symbol(q)),
         )
         .log_x();
         let pts: Vec<(f64, f64, f64)> = mups
@@ -234,16 +267,24 @@ fn fig3(d: &Data) -> Vec<Panel> {
     ];
     let mut panels = Vec::new();
     for (k, (q, label)) in qs.iter().enumerate() {
-        let mut p = Panel::new(format!("({}) {label} against α, I = {i0}", ["a", "b", "c"][k]), "α", *label);
+        let mut p = Panel::new(
+            format!("({}) {label} against α, I = {i0}", ["a", "b", "c"][k]),
+            "α",
+            *label,
+        );
         for (c, &m) in mups.iter().enumerate() {
             let pts = d.points(q, |r| r.mup == m && r.i == i0, |r| r.alpha);
-            p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+            p.series
+                .push(Series::markers(mup_label(m), c, pts).with_line());
         }
         panels.push(p);
     }
     for (k, (q, label)) in qs.iter().enumerate() {
         let mut p = Panel::new(
-            format!("({}) {label} against μp, α = {a2}, I = {i0}", ["d", "e", "f"][k]),
+            format!(
+                "({}) {label} against μp, α = {a2}, I = {i0}",
+                ["d", "e", "f"][k]
+            ),
             "μp",
             *label,
         )
@@ -267,7 +308,8 @@ fn fig4(d: &Data) -> Vec<Panel> {
                     .iter()
                     .filter_map(|&a| d.fit(a, m, q).map(|f| (a, f.x_c, f.x_c_err)))
                     .collect();
-                p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+                p.series
+                    .push(Series::markers(mup_label(m), c, pts).with_line());
             }
             p
         })
@@ -324,7 +366,12 @@ fn fig5(d: &Data) -> Vec<Panel> {
         for (i, &v) in row.iter().enumerate() {
             if v.is_finite() {
                 cells.push((
-                    vec![(ex[i], ey[j]), (ex[i + 1], ey[j]), (ex[i + 1], ey[j + 1]), (ex[i], ey[j + 1])],
+                    vec![
+                        (ex[i], ey[j]),
+                        (ex[i + 1], ey[j]),
+                        (ex[i + 1], ey[j + 1]),
+                        (ex[i], ey[j + 1]),
+                    ],
                     v,
                 ));
             }
@@ -351,18 +398,36 @@ fn fig5(d: &Data) -> Vec<Panel> {
     for (c, &alpha) in alphas.iter().enumerate() {
         let (xs, ys, grid) = regime_grid(d, alpha);
         for (k, (p, q)) in level_set(&xs, &ys, &grid, 0.5).into_iter().enumerate() {
-            let label = if k == 0 { alpha_label(alpha) } else { String::new() };
+            let label = if k == 0 {
+                alpha_label(alpha)
+            } else {
+                String::new()
+            };
             b.series.push(Series::line(
                 label,
                 c,
-                vec![(10f64.powf(p.0), 10f64.powf(p.1)), (10f64.powf(q.0), 10f64.powf(q.1))],
+                vec![
+                    (10f64.powf(p.0), 10f64.powf(p.1)),
+                    (10f64.powf(q.0), 10f64.powf(q.1)),
+                ],
             ));
         }
     }
     panels.push(b);
-    for (k, (q, label)) in [("mu_coll", "μ_coll"), ("mu_slide", "μ_slide")].iter().enumerate() {
+    for (k, (q, label)) in [("mu_coll", "μ_coll"), ("mu_slide", "μ_slide")]
+        .iter()
+        .enumerate()
+    {
         let mut p = Panel::new(
-            format!("({}) {} against I, α = {a2}", ["c", "d"][k], if k == 0 { "collisional contribution μ_coll" } else { "sliding contribution μ_slide" }),
+            format!(
+                "({}) {} against I, α = {a2}",
+                ["c", "d"][k],
+                if k == 0 {
+                    "collisional contribution μ_coll"
+                } else {
+                    "sliding contribution μ_slide"
+                }
+            ),
             "I",
             *label,
         )
@@ -370,7 +435,8 @@ fn fig5(d: &Data) -> Vec<Panel> {
         .log_y();
         for (c, &m) in d.mups().iter().enumerate() {
             let pts = d.points(q, |r| r.alpha == a2 && r.mup == m, |r| r.i);
-            p.series.push(Series::markers(mup_label(m), c, pts).with_line());
+            p.series
+                .push(Series::markers(mup_label(m), c, pts).with_line());
         }
         panels.push(p);
     }
@@ -384,12 +450,17 @@ fn fig6(d: &Data) -> Vec<Panel> {
         return Vec::new();
     };
     let v2 = "⟨v*²⟩/(γ̇d)²";
-    let mut a = Panel::new(format!("(a) velocity variance against μp, I = {i0}"), "μp", v2)
-        .log_x()
-        .log_y();
+    let mut a = Panel::new(
+        format!("(a) velocity variance against μp, I = {i0}"),
+        "μp",
+        v2,
+    )
+    .log_x()
+    .log_y();
     for (c, &al) in alphas.iter().enumerate() {
         let pts = d.points("v2", |r| r.alpha == al && r.i == i0, |r| r.mup);
-        a.series.push(Series::markers(alpha_label(al), c, pts).with_line());
+        a.series
+            .push(Series::markers(alpha_label(al), c, pts).with_line());
     }
     let mut b = Panel::new(
         format!("(b) distribution of v*ₓ, α = {a2}, I = {i0}"),
@@ -400,15 +471,25 @@ fn fig6(d: &Data) -> Vec<Panel> {
     for (c, &m) in mups.iter().enumerate() {
         if let Some(r) = d.find(a2, m, i0) {
             let pts = d.column(r, "velocity_distribution.csv", "v_over_rms", "p_x");
-            b.series.push(Series::line(mup_label(m), c, pts.into_iter().filter(|p| p.1 > 0.0).collect()));
+            b.series.push(Series::line(
+                mup_label(m),
+                c,
+                pts.into_iter().filter(|p| p.1 > 0.0).collect(),
+            ));
         }
     }
-    let mut cpanel = Panel::new(format!("(c) velocity variance against I, α = {a2}"), "I", v2)
-        .log_x()
-        .log_y();
+    let mut cpanel = Panel::new(
+        format!("(c) velocity variance against I, α = {a2}"),
+        "I",
+        v2,
+    )
+    .log_x()
+    .log_y();
     for (c, &m) in mups.iter().enumerate() {
         let pts = d.points("v2", |r| r.alpha == a2 && r.mup == m, |r| r.i);
-        cpanel.series.push(Series::markers(mup_label(m), c, pts).with_line());
+        cpanel
+            .series
+            .push(Series::markers(mup_label(m), c, pts).with_line());
     }
     let mut dp = Panel::new(
         format!("(d) autocorrelation of v*, α = {a2}: I = {i0} (solid), {i1} (dashed)"),
@@ -451,19 +532,37 @@ fn fig8(d: &Data) -> Vec<Panel> {
                 keep(d.column(r, "local_deformation.csv", "rate_over_gamma_dot", "p_eps")),
             ));
             a.series.push(
-                Series::line("", c, keep(d.column(r, "local_deformation.csv", "rate_over_gamma_dot", "p_omega"))).dashed(),
+                Series::line(
+                    "",
+                    c,
+                    keep(d.column(r, "local_deformation.csv", "rate_over_gamma_dot", "p_omega")),
+                )
+                .dashed(),
             );
         }
     }
-    let mut b = Panel::new(format!("(b) widths against μp, α = {a2}, I = {i0}"), "μp", "standard deviation / γ̇")
-        .log_x();
+    let mut b = Panel::new(
+        format!("(b) widths against μp, α = {a2}, I = {i0}"),
+        "μp",
+        "standard deviation / γ̇",
+    )
+    .log_x();
     b.series.push(
-        Series::markers("ε̇_loc", 0, d.points("eps_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup)).with_line(),
+        Series::markers(
+            "ε̇_loc",
+            0,
+            d.points("eps_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup),
+        )
+        .with_line(),
     );
     b.series.push(
-        Series::markers("ω_loc", 1, d.points("omega_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup))
-            .with_line()
-            .dashed(),
+        Series::markers(
+            "ω_loc",
+            1,
+            d.points("omega_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup),
+        )
+        .with_line()
+        .dashed(),
     );
     vec![a, b]
 }
@@ -485,9 +584,13 @@ fn surface_cells(d: &Data, run: &Run, column: &str) -> Vec<(Vec<(f64, f64)>, f64
         .map(|r| r.get(1).unwrap_or("").to_string())
         .collect();
     let col = |name: &str| h.iter().position(|c| c == name);
-    let (Some(band), Some(lo), Some(hi), Some(area), Some(value)) =
-        (col("band"), col("range_min"), col("range_max"), col("area"), col(column))
-    else {
+    let (Some(band), Some(lo), Some(hi), Some(area), Some(value)) = (
+        col("band"),
+        col("range_min"),
+        col("range_max"),
+        col("area"),
+        col(column),
+    ) else {
         return Vec::new();
     };
     let mut acc: BTreeMap<(String, i64), (f64, f64, f64, f64)> = BTreeMap::new();
@@ -510,7 +613,12 @@ fn surface_cells(d: &Data, run: &Run, column: &str) -> Vec<(Vec<(f64, f64)>, f64
             "belt" => {
                 for s in [1.0, -1.0] {
                     cells.push((
-                        vec![(lo, s * inner), (hi, s * inner), (hi, s * rad), (lo, s * rad)],
+                        vec![
+                            (lo, s * inner),
+                            (hi, s * inner),
+                            (hi, s * rad),
+                            (lo, s * rad),
+                        ],
                         v,
                     ));
                 }
@@ -553,7 +661,11 @@ fn fig9(d: &Data, alpha: f64) -> Vec<Panel> {
         .map(|&m| {
             columns
                 .iter()
-                .map(|(c, _)| d.find(alpha, m, i0).map(|r| surface_cells(d, r, c)).unwrap_or_default())
+                .map(|(c, _)| {
+                    d.find(alpha, m, i0)
+                        .map(|r| surface_cells(d, r, c))
+                        .unwrap_or_default()
+                })
                 .collect()
         })
         .collect();
@@ -565,7 +677,11 @@ fn fig9(d: &Data, alpha: f64) -> Vec<Panel> {
             .filter(|v| v.is_finite())
             .fold(0.0, f64::max);
         for (j, &m) in chosen.iter().enumerate() {
-            let mut p = Panel::new(format!("{}, μp = {m}", if k == 0 { "force" } else { "dissipation" }), "", "");
+            let mut p = Panel::new(
+                format!("{}, μp = {m}", if k == 0 { "force" } else { "dissipation" }),
+                "",
+                "",
+            );
             p.map = Some(ColourMap {
                 cells: maps[j][k].clone(),
                 range: (0.0, hi.max(1e-12)),
@@ -621,19 +737,61 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
     std::fs::create_dir_all(&out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let alphas = data.alphas();
     let mut figures: Vec<(String, String, Vec<Panel>, usize, (u32, u32))> = vec![
-        ("fig2_rheology".into(), "Rheology: μ(I), N₁/p, N₂/p and their quasistatic limits".into(), fig2(&data), 3, (520, 380)),
-        ("fig3_orientation".into(), "Shear alignment and orientational order".into(), fig3(&data), 3, (520, 380)),
-        ("fig4_packing".into(), "Quasistatic volume fraction and coordination number".into(), fig4(&data), 2, (520, 380)),
-        ("fig5_regimes".into(), "Dissipation regimes".into(), fig5(&data), 2, (600, 420)),
-        ("fig6_velocity".into(), "Velocity fluctuations".into(), fig6(&data), 2, (560, 400)),
-        ("fig8_deformation".into(), "Local deformation on mesoscopic scales".into(), fig8(&data), 2, (560, 400)),
+        (
+            "fig2_rheology".into(),
+            "Rheology: μ(I), N₁/p, N₂/p and their quasistatic limits".into(),
+            fig2(&data),
+            3,
+            (520, 380),
+        ),
+        (
+            "fig3_orientation".into(),
+            "Shear alignment and orientational order".into(),
+            fig3(&data),
+            3,
+            (520, 380),
+        ),
+        (
+            "fig4_packing".into(),
+            "Quasistatic volume fraction and coordination number".into(),
+            fig4(&data),
+            2,
+            (520, 380),
+        ),
+        (
+            "fig5_regimes".into(),
+            "Dissipation regimes".into(),
+            fig5(&data),
+            2,
+            (600, 420),
+        ),
+        (
+            "fig6_velocity".into(),
+            "Velocity fluctuations".into(),
+            fig6(&data),
+            2,
+            (560, 400),
+        ),
+        (
+            "fig8_deformation".into(),
+            "Local deformation on mesoscopic scales".into(),
+            fig8(&data),
+            2,
+            (560, 400),
+        ),
     ];
-    let mut shapes: Vec<f64> = [1.3, 2.0].iter().filter_map(|&t| nearest(&alphas, t)).collect();
+    let mut shapes: Vec<f64> = [1.3, 2.0]
+        .iter()
+        .filter_map(|&t| nearest(&alphas, t))
+        .collect();
     shapes.dedup();
     for a in shapes {
         figures.push((
             format!("fig9_surface_alpha{a}"),
-            format!("Force and dissipation on the grain surface, α = {a}, I = {}", data.is()[0]),
+            format!(
+                "Force and dissipation on the grain surface, α = {a}, I = {}",
+                data.is()[0]
+            ),
             fig9(&data, a),
             2,
             (420, 230),
@@ -642,14 +800,15 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
     for (name, title, panels, columns, size) in figures {
         let (keep, drop): (Vec<Panel>, Vec<Panel>) = panels.into_iter().partition(Panel::has_data);
         for p in &drop {
-            report
-                .skipped
-                .push(format!("{name}: panel \"{}\" left out: no data in the sweep", p.title));
+            report.skipped.push(format!(
+                "{name}: panel \"{}\" left out: no data in the sweep",
+                p.title
+            ));
         }
         if keep.is_empty() {
-            report
-                .skipped
-                .push(format!("{name}: skipped: the sweep has no data for any of its panels"));
+            report.skipped.push(format!(
+                "{name}: skipped: the sweep has no data for any of its panels"
+            ));
             continue;
         }
         let figure = Figure {
@@ -658,7 +817,9 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
             columns,
             panel_size: size,
         };
-        report.written.extend(chart::save(&figure, &out.join(&name))?);
+        report
+            .written
+            .extend(chart::save(&figure, &out.join(&name))?);
     }
     Ok(report)
 }

@@ -113,8 +113,13 @@ pub struct RunsTable {
 impl RunsTable {
     pub fn read(dir: &Path) -> Result<Self, String> {
         let path = dir.join("runs.csv");
-        let mut r = csv::Reader::from_path(&path)
-            .map_err(|e| format!("reading {}: {e} (is {} a sweep directory?)", path.display(), dir.display()))?;
+        let mut r = csv::Reader::from_path(&path).map_err(|e| {
+            format!(
+                "reading {}: {e} (is {} a sweep directory?)",
+                path.display(),
+                dir.display()
+            )
+        })?;
         let header: Vec<String> = r
             .headers()
             .map_err(|e| format!("reading {}: {e}", path.display()))?

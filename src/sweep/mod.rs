@@ -153,7 +153,8 @@ pub fn run_sweep(
 ) -> Result<SweepOutcome, SweepError> {
     let runs = spec.plan()?;
     let runs_dir = out.join("runs");
-    std::fs::create_dir_all(&runs_dir).map_err(io_error(format!("creating {}", runs_dir.display())))?;
+    std::fs::create_dir_all(&runs_dir)
+        .map_err(io_error(format!("creating {}", runs_dir.display())))?;
     write_atomic(&out.join("sweep.toml"), spec.text.as_bytes())
         .map_err(io_error(format!("writing {}/sweep.toml", out.display())))?;
     let threads = spec.threads_per_run.max(1);
@@ -168,7 +169,8 @@ pub fn run_sweep(
     let slots: Vec<Slot> = runs
         .iter()
         .map(|r| {
-            let (status, error) = recorded(&runs_dir.join(&r.name), &r.config, options.retry_failed);
+            let (status, error) =
+                recorded(&runs_dir.join(&r.name), &r.config, options.retry_failed);
             let d = r.config.derived();
             Slot {
                 status,
@@ -254,7 +256,8 @@ fn write_index(out: &Path, runs: &[PlannedRun], shared: &Shared) -> Result<(), S
         .iter()
         .map(|s| (s.status, s.error.clone()))
         .collect();
-    index::write(out, runs, &statuses).map_err(io_error(format!("writing {}/runs.csv", out.display())))
+    index::write(out, runs, &statuses)
+        .map_err(io_error(format!("writing {}/runs.csv", out.display())))
 }
 
 fn overview(

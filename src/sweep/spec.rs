@@ -163,7 +163,9 @@ impl SweepSpec {
             let toml::Value::Table(keys) = value else {
                 return Err(value_error(
                     &[section],
-                    format!("`{section}` must be a section of the run configuration, e.g. [particles]"),
+                    format!(
+                        "`{section}` must be a section of the run configuration, e.g. [particles]"
+                    ),
                 ));
             };
             for (key, v) in keys {
@@ -227,12 +229,11 @@ impl SweepSpec {
                 .join("_");
             let mut sets = self.fixed.clone();
             sets.extend(params.iter().map(|(k, v)| format!("{k}={v}")));
-            let config = overrides::resolve(&self.base_text, &sets).map_err(|error| {
-                SpecError::Run {
+            let config =
+                overrides::resolve(&self.base_text, &sets).map_err(|error| SpecError::Run {
                     run: name.clone(),
                     error,
-                }
-            })?;
+                })?;
             runs.push(PlannedRun {
                 name,
                 params,
@@ -273,12 +274,12 @@ fn collect_axes(table: &toml::Table, prefix: &str, axes: &mut Vec<Axis>) -> Resu
         };
         let values = match v {
             toml::Value::Array(values) if !values.is_empty() => values.clone(),
-            toml::Value::Table(t) if t.contains_key("from") => range(t).map_err(|message| {
-                SpecError::Value {
+            toml::Value::Table(t) if t.contains_key("from") => {
+                range(t).map_err(|message| SpecError::Value {
                     path: path(),
                     message: format!("`sweep.vary.{key}`: {message}"),
-                }
-            })?,
+                })?
+            }
             toml::Value::Table(t) => {
                 collect_axes(t, &key, axes)?;
                 continue;
@@ -308,7 +309,9 @@ fn collect_axes(table: &toml::Table, prefix: &str, axes: &mut Vec<Axis>) -> Resu
 fn range(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
     for k in t.keys() {
         if !["from", "to", "count", "log"].contains(&k.as_str()) {
-            return Err(format!("unknown key `{k}` in a range: allowed are from, to, count, log"));
+            return Err(format!(
+                "unknown key `{k}` in a range: allowed are from, to, count, log"
+            ));
         }
     }
     let number = |k: &str| -> Result<f64, String> {
@@ -422,8 +425,13 @@ strain = 2.0
 
     #[test]
     fn log_ranges_are_rounded() {
-        let t: toml::Table = toml::from_str("from = 1e-3\nto = 1e-1\ncount = 5\nlog = true").unwrap();
-        let v: Vec<f64> = range(&t).unwrap().iter().map(|v| v.as_float().unwrap()).collect();
+        let t: toml::Table =
+            toml::from_str("from = 1e-3\nto = 1e-1\ncount = 5\nlog = true").unwrap();
+        let v: Vec<f64> = range(&t)
+            .unwrap()
+            .iter()
+            .map(|v| v.as_float().unwrap())
+            .collect();
         assert_eq!(v, vec![0.001, 0.003162, 0.01, 0.03162, 0.1]);
     }
 
@@ -437,12 +445,19 @@ strain = 2.0
         };
         assert!(err("[particles]\ncount = 3").contains("[sweep]"));
         assert!(err("[sweep]\njobs = 1").contains("missing [sweep.vary]"));
-        assert!(err("[sweep]\nfoo = 1\n[sweep.vary]\ncontact.friction = [1.0]").contains("sweep.foo"));
+        assert!(
+            err("[sweep]\nfoo = 1\n[sweep.vary]\ncontact.friction = [1.0]").contains("sweep.foo")
+        );
         assert!(err("[sweep.vary]\ncontact.friction = 0.1").contains("expected a non-empty list"));
-        assert!(err("[sweep.vary]\nshear.inertial_number = { from = 0, to = 1, count = 3, log = true }")
-            .contains("log range"));
+        assert!(err(
+            "[sweep.vary]\nshear.inertial_number = { from = 0, to = 1, count = 3, log = true }"
+        )
+        .contains("log range"));
         let e = err("[sweep.vary]\ncontact.friction = [0.1, -0.5]");
-        assert!(e.contains("run mup-0.5") && e.contains("contact.friction"), "{e}");
+        assert!(
+            e.contains("run mup-0.5") && e.contains("contact.friction"),
+            "{e}"
+        );
         assert!(err("[sweep.vary]\ncontact.friction = [0.1, 0.1]").contains("repeated"));
     }
 }

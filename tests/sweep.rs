@@ -1,0 +1,350 @@
+//! Sweeps end to end, through the binary: a sweep interrupted (Ctrl-C,
+//! then SIGKILL) and started again completes with the same `runs.csv` as an
+//! uninterrupted one; a failing run is recorded and does not stop the
+//! others; `rodflow fit` and `rodflow plot` on the finished sweep write
+//! fits and non-empty PNG and SVG files for every figure; bad sweep files
+//! are refused with the place of the bad value.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_rodflow");
+
+/// 12 short runs of 100 grains: 2 shapes x 2 frictions x 3 I.
+const SPEC: &str = r#"
+[sweep]
+jobs = 2
+threads_per_run = 1
+
+[sweep.vary]
+particles.aspect_ratio = [1.0, 2.0]
+contact.friction = [0.1, 1.0]
+shear.inertial_number = [0.1, 0.2, 0.3]
+
+[particles]
+count = 100
+
+[run]
+strain = 1.0
+
+[checkpoint]
+every_steps = 300
+wall_minutes = 0
+
+[trajectory]
+enabled = false
+
+[deformation]
+region_fraction = 0.5
+
+[velocity]
+acf_window = 0.3
+"#;
+
+fn temp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn rodflow(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn sweep(spec: &Path, out: &Path) -> Output {
+    rodflow(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ])
+}
+
+/// A run that is running and has written a checkpoint.
+fn running_with_checkpoint(out: &Path) -> bool {
+    let Ok(entries) = std::fs::read_dir(out.join("runs")) else {
+        return false;
+    };
+    entries.filter_map(Result::ok).any(|e| {
+        let d = e.path();
+        !d.join("sweep_status.json").exists()
+            && std::fs::read_dir(d.join("checkpoints"))
+                .map(|mut c| {
+                    c.any(|f| f.is_ok_and(|f| f.path().extension().is_some_and(|x| x == "ckpt")))
+                })
+                .unwrap_or(false)
+    })
+}
+
+fn done_count(out: &Path) -> usize {
+    std::fs::read_to_string(out.join("runs.csv"))
+        .map(|t| t.lines().filter(|l| l.contains(",done,")).count())
+        .unwrap_or(0)
+}
+
+/// Start the sweep, wait until some run is part-way with a checkpoint and
+/// at least `done` runs are finished, then send `signal`.
+fn interrupt(spec: &Path, out: &Path, done: usize, signal: &str) -> std::process::ExitStatus {
+    let mut child = Command::new(BIN)
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !(done_count(out) >= done && running_with_checkpoint(out)) {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep ended before it could be interrupted"
+        );
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "no checkpoint appeared"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    child.wait().unwrap()
+}
+
+#[test]
+fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
+    let tmp = temp();
+    let spec = write_spec(tmp.path(), "grid.toml", SPEC);
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+
+    let o = sweep(&spec, &a);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("12 of 12 runs done, 0 failed"),
+        "{}",
+        text(&o)
+    );
+
+    // Ctrl-C: every running run checkpoints, exit code 130.
+    let status = interrupt(&spec, &b, 1, "-INT");
+    assert_eq!(status.code(), Some(130));
+    let index = std::fs::read_to_string(b.join("runs.csv")).unwrap();
+    assert!(index.contains(",interrupted,"), "{index}");
+    assert!(index.contains(",pending,"), "{index}");
+    // SIGKILL later on: nothing is written at the kill.
+    let status = interrupt(&spec, &b, done_count(&b) + 1, "-KILL");
+    assert!(!status.success());
+    let o = sweep(&spec, &b);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let (x, y) = (
+        std::fs::read_to_string(a.join("runs.csv")).unwrap(),
+        std::fs::read_to_string(b.join("runs.csv")).unwrap(),
+    );
+    assert_eq!(x.lines().count(), 13);
+    assert!(x == y, "runs.csv differs:\n{x}\n---\n{y}");
+    // Some run was resumed from a checkpoint, not started again.
+    let resumed = std::fs::read_dir(b.join("runs"))
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| {
+            std::fs::read_to_string(e.path().join("log.txt"))
+                .unwrap_or_default()
+                .contains("resuming")
+        })
+        .count();
+    assert!(resumed >= 1, "no run was resumed");
+    // Every summary mean is there for every run.
+    let header: Vec<&str> = x.lines().next().unwrap().split(',').collect();
+    let mu = header.iter().position(|h| *h == "mu").unwrap();
+    let mu_err = header.iter().position(|h| *h == "mu_err").unwrap();
+    for line in x.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (m, e): (f64, f64) = (f[mu].parse().unwrap(), f[mu_err].parse().unwrap());
+        assert!(m > 0.05 && m < 1.5 && e > 0.0, "{line}");
+    }
+
+    // Started again when finished: nothing to do, same index.
+    let o = sweep(&spec, &a);
+    assert!(o.status.success());
+    assert_eq!(std::fs::read_to_string(a.join("runs.csv")).unwrap(), x);
+
+    // Fits: 4 groups x 5 quantities, each with 3 points in 0.1 <= I <= 0.3.
+    let o = rodflow(&["fit", a.to_str().unwrap(), "--i-max", "0.3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fits = std::fs::read_to_string(a.join("fits.csv")).unwrap();
+    assert_eq!(fits.lines().count(), 21, "{fits}");
+    assert!(text(&o).contains("20 of 20 fits"), "{}", text(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("fits.json")).unwrap()).unwrap();
+    assert_eq!(json["fits"].as_array().unwrap().len(), 20);
+
+    // Figures: every one has data here.
+    let o = rodflow(&["plot", a.to_str().unwrap(), "--i-max", "0.3"]);
+    assert!(o.status.success(), "{}", text(&o));
+    for name in [
+        "fig2_rheology",
+        "fig3_orientation",
+        "fig4_packing",
+        "fig5_regimes",
+        "fig6_velocity",
+        "fig8_deformation",
+        "fig9_surface_alpha1",
+        "fig9_surface_alpha2",
+    ] {
+        let png = std::fs::read(a.join("figures").join(format!("{name}.png"))).unwrap();
+        assert!(
+            png.len() > 10_000 && png.starts_with(b"\x89PNG"),
+            "{name}.png"
+        );
+        let svg = std::fs::read_to_string(a.join("figures").join(format!("{name}.svg"))).unwrap();
+        assert!(svg.len() > 10_000 && svg.contains("<svg"), "{name}.svg");
+        assert!(
+            svg.contains("μp = 0.1") || svg.contains("α = 1"),
+            "{name}.svg has no legend"
+        );
+    }
+    // With no I in the fit range the quasistatic panels and Fig. 4 go,
+    // with a message, and the rest is still drawn.
+    let o = rodflow(&[
+        "plot",
+        a.to_str().unwrap(),
+        "--i-min",
+        "10",
+        "--i-max",
+        "20",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("fig4_packing: skipped"), "{t}");
+    assert!(
+        t.contains("quasistatic limit of μ against α\" left out"),
+        "{t}"
+    );
+    assert!(
+        t.contains("wrote") && t.contains("fig2_rheology.png"),
+        "{t}"
+    );
+}
+
+#[test]
+fn a_failing_run_is_recorded_and_the_others_finish() {
+    let tmp = temp();
+    let spec = write_spec(
+        tmp.path(),
+        "fail.toml",
+        "[sweep]\njobs = 2\n[sweep.vary]\nrun.max_overlap = [0.1, 1e-7]\n\
+         [particles]\ncount = 100\n[shear]\ninertial_number = 0.3\n[run]\nstrain = 0.3\n\
+         [trajectory]\nenabled = false\n",
+    );
+    let out = tmp.path().join("s");
+    let o = sweep(&spec, &out);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("1 of 2 runs done, 1 failed"),
+        "{}",
+        text(&o)
+    );
+    let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let failed = index
+        .lines()
+        .find(|l| l.contains(",failed,"))
+        .expect(&index);
+    assert!(
+        failed.starts_with("max_overlap0.0000001,") && failed.contains("overlap"),
+        "{failed}"
+    );
+    assert!(
+        index.lines().any(|l| l.starts_with("max_overlap0.1,done,")),
+        "{index}"
+    );
+    // Started again: the failure is kept, not retried; --retry-failed runs it.
+    let o = sweep(&spec, &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        index
+    );
+    let log = out.join("runs/max_overlap0.0000001/log.txt");
+    let before = std::fs::read_to_string(&log).unwrap().len();
+    let o = rodflow(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--retry-failed",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        std::fs::read_to_string(&log).unwrap().len() > before,
+        "not run again"
+    );
+}
+
+#[test]
+fn bad_sweep_files_point_at_the_value() {
+    let tmp = temp();
+    let cases = [
+        (
+            "[sweep]\n[sweep.vary]\ncontact.friction = [0.1, -0.5]\n",
+            "run mup-0.5: `contact.friction` = -0.5 is out of range",
+            "bad.toml:3:",
+        ),
+        (
+            "[sweep]\n[sweep.vary]\nshear.inertial_number = { from = 0.0, to = 0.1, count = 3, log = true }\n",
+            "a log range needs from > 0",
+            "bad.toml:3:",
+        ),
+        (
+            "[sweep]\njobs = -1\n[sweep.vary]\ncontact.friction = [0.1]\n",
+            "`sweep.jobs` = -1 is out of range",
+            "bad.toml:2:",
+        ),
+        (
+            "[sweep]\n[sweep.vary]\ncontact.friction = [0.1]\n[particles]\ncount = 0\n",
+            "`particles.count` = 0 is out of range",
+            "bad.toml:5:",
+        ),
+        (
+            "[sweep]\n[sweep.vary]\ncontact.frction = [0.1]\n",
+            "frction",
+            "bad.toml:3:",
+        ),
+        ("[particles]\ncount = 100\n", "needs a [sweep] table", ""),
+    ];
+    for (spec, message, place) in cases {
+        let path = write_spec(tmp.path(), "bad.toml", spec);
+        let o = rodflow(&[
+            "sweep",
+            path.to_str().unwrap(),
+            "--out",
+            tmp.path().join("o").to_str().unwrap(),
+        ]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{spec}: {t}");
+        assert!(t.contains(message), "{spec}: expected `{message}` in\n{t}");
+        assert!(t.contains(place), "{spec}: expected `{place}` in\n{t}");
+        assert!(!t.contains("panicked"), "{t}");
+        assert!(!tmp.path().join("o").exists(), "{spec}: wrote outputs");
+    }
+}
