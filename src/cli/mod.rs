@@ -77,6 +77,9 @@ pub enum Command {
         /// Run again the runs recorded as failed.
         #[arg(long)]
         retry_failed: bool,
+        /// Print the runs and their estimated cost, run nothing.
+        #[arg(long)]
+        dry_run: bool,
         /// No progress display.
         #[arg(long)]
         quiet: bool,
@@ -260,8 +263,12 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             out,
             jobs,
             retry_failed,
+            dry_run,
             quiet,
         } => {
+            if dry_run {
+                return Ok(sweep::dry_run(&file)?);
+            }
             let stop = interruptible().stop;
             match sweep::sweep(&file, out, jobs, retry_failed, quiet, stop)? {
                 sweep::Ended::Complete => Ok(()),

@@ -123,6 +123,51 @@ pub enum Ended {
     Interrupted,
 }
 
+/// Rough cost of a particle-step on one core, for the estimate of
+/// `--dry-run` (rods of aspect ratio 2 on the development machine, see
+/// BENCHMARKS.md).
+const SECONDS_PER_PARTICLE_STEP: f64 = 0.5e-6;
+
+fn read_spec(file: &Path) -> Result<(SweepSpec, Vec<sweep::PlannedRun>, String, String), Report> {
+    let text =
+        std::fs::read_to_string(file).map_err(|e| miette!("reading {}: {e}", file.display()))?;
+    let name = file.display().to_string();
+    let dir = file.parent().unwrap_or(Path::new("."));
+    let spec = SweepSpec::parse(&text, &name, dir).map_err(|e| spec_report(&e, &text, &name))?;
+    let runs = spec.plan().map_err(|e| spec_report(&e, &text, &name))?;
+    Ok((spec, runs, text, name))
+}
+
+/// `rodflow sweep FILE --dry-run`: the runs and their estimated cost.
+pub fn dry_run(file: &Path) -> Result<(), Report> {
+    let (spec, runs, _, _) = read_spec(file)?;
+    let mut total = 0.0;
+    println!(
+        "{:<40} {:>9} {:>12} {:>14}",
+        "run", "particles", "shear steps", "particle-steps"
+    );
+    for r in &runs {
+        let d = r.config.derived();
+        let cost = r.config.particles.count as f64 * d.shear_steps as f64;
+        total += cost;
+        println!(
+            "{:<40} {:>9} {:>12} {:>14.3e}",
+            r.name, r.config.particles.count, d.shear_steps, cost
+        );
+    }
+    let hours = total * SECONDS_PER_PARTICLE_STEP / 3600.0;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!(
+        "{} runs, {total:.3e} particle-steps of shear (plus preparation): roughly {hours:.2} core-hours \
+         at {} us per particle-step, {:.2} hours on the {cores} cores here ({} threads per run)",
+        runs.len(),
+        SECONDS_PER_PARTICLE_STEP * 1e6,
+        hours / cores as f64,
+        spec.threads_per_run
+    );
+    Ok(())
+}
+
 /// `rodflow sweep FILE`.
 pub fn sweep(
     file: &Path,

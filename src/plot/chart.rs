@@ -214,12 +214,18 @@ pub fn save(figure: &Figure, stem: &Path) -> Result<Vec<PathBuf>, String> {
         figure.panel_size.0 * cols as u32,
         figure.panel_size.1 * rows as u32 + 40,
     );
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
+    // Appended, not `with_extension`: a stem may hold a dot (`alpha1.3`).
+    let named = |suffix: &str| {
+        let mut p = stem.as_os_str().to_owned();
+        p.push(suffix);
+        PathBuf::from(p)
+    };
+    let png = named(".png");
+    let svg = named(".svg");
     // Drawn under temporary names (with the extension plotters reads the
     // image format from), then renamed: a figure is never half written.
-    let tmp_png = stem.with_extension("tmp.png");
-    let tmp_svg = stem.with_extension("tmp.svg");
+    let tmp_png = named(".tmp.png");
+    let tmp_svg = named(".tmp.svg");
     {
         let root = BitMapBackend::new(&tmp_png, size).into_drawing_area();
         draw(&root, figure, rows, cols)?;
@@ -273,19 +279,45 @@ fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     Some((lo - pad, hi + pad))
 }
 
-/// Tick label of a (possibly log10) axis value.
-fn tick(log: bool, v: f64) -> String {
+/// Tick label of a (possibly log10) axis value on an axis spanning `span`.
+fn tick(log: bool, v: f64, span: f64) -> String {
     if log {
         let x = crate::sweep::spec::round_significant(10f64.powf(v), 2);
         format!("{x}")
     } else {
+        // Rounding noise of a tick at zero (-5.6e-17) is zero.
         let x = crate::sweep::spec::round_significant(v, 3);
-        if x == 0.0 {
+        if x == 0.0 || x.abs() < 1e-9 * span {
             "0".into()
         } else {
             format!("{x}")
         }
     }
+}
+
+/// The corner of the plot with the fewest data points near it, for the
+/// legend.
+fn legend_corner(points: &[(f64, f64)], xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosition {
+    let count = |right: bool, top: bool| {
+        points
+            .iter()
+            .filter(|(x, y)| {
+                let u = (x - xr.0) / (xr.1 - xr.0);
+                let v = (y - yr.0) / (yr.1 - yr.0);
+                (if right { u > 0.55 } else { u < 0.45 }) && (if top { v > 0.6 } else { v < 0.4 })
+            })
+            .count()
+    };
+    [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ]
+    .into_iter()
+    .min_by_key(|(_, r, t)| count(*r, *t))
+    .map(|(p, _, _)| p)
+    .expect("four corners")
 }
 
 fn draw_panel<DB: DrawingBackend>(
@@ -351,8 +383,9 @@ fn draw_panel<DB: DrawingBackend>(
         .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
     if !drawing {
         let (lx, ly) = (panel.log_x, panel.log_y);
-        let fmt_x = move |v: &f64| tick(lx, *v);
-        let fmt_y = move |v: &f64| tick(ly, *v);
+        let (sx, sy) = (xr.1 - xr.0, yr.1 - yr.0);
+        let fmt_x = move |v: &f64| tick(lx, *v, sx);
+        let fmt_y = move |v: &f64| tick(ly, *v, sy);
         chart
             .configure_mesh()
             .x_desc(&panel.x_label)
@@ -388,6 +421,7 @@ fn draw_panel<DB: DrawingBackend>(
         }
     }
     let mut labelled = false;
+    let mut drawn: Vec<(f64, f64)> = Vec::new();
     for s in &panel.series {
         let c = colour(s.color);
         let pts: Vec<(f64, f64, f64)> = s
@@ -400,6 +434,7 @@ fn draw_panel<DB: DrawingBackend>(
             continue;
         }
         let xy: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+        drawn.extend(&xy);
         let style = c.stroke_width(2);
         if s.line && s.marker {
             chart.draw_series(xy.iter().map(|&p| Circle::new(p, 4, c.filled())))?;
@@ -452,7 +487,7 @@ fn draw_panel<DB: DrawingBackend>(
     if labelled {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(&drawn, xr, yr))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font(("sans-serif", 12))
