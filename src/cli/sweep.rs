@@ -177,12 +177,7 @@ pub fn sweep(
     quiet: bool,
     stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 ) -> Result<Ended, Report> {
-    let text =
-        std::fs::read_to_string(file).map_err(|e| miette!("reading {}: {e}", file.display()))?;
-    let name = file.display().to_string();
-    let dir = file.parent().unwrap_or(Path::new("."));
-    let spec = SweepSpec::parse(&text, &name, dir).map_err(|e| spec_report(&e, &text, &name))?;
-    let runs = spec.plan().map_err(|e| spec_report(&e, &text, &name))?;
+    let (spec, runs, text, name) = read_spec(file)?;
     let out = out.unwrap_or_else(|| {
         PathBuf::from("sweeps").join(
             file.file_stem()

@@ -213,24 +213,12 @@ fn fig2(d: &Data) -> Vec<Panel> {
         panels.push(p);
     }
     for (k, q) in qs.iter().enumerate() {
-        let mut p = Panel::new(
-            format!(
-                "({}) quasistatic limit of {} against α",
-                ["d", "e", "f"][k],
-                symbol(q)
-            ),
-            "α",
-            format!("{} (I → 0)", symbol(q)),
+        let title = format!(
+            "({}) quasistatic limit of {} against α",
+            ["d", "e", "f"][k],
+            symbol(q)
         );
-        for (c, &m) in mups.iter().enumerate() {
-            let pts: Vec<(f64, f64, f64)> = alphas
-                .iter()
-                .filter_map(|&a| d.fit(a, m, q).map(|f| (a, f.x_c, f.x_c_err)))
-                .collect();
-            p.series
-                .push(Series::markers(mup_label(m), c, pts).with_line());
-        }
-        panels.push(p);
+        panels.push(limits_against_alpha(d, q, title));
     }
     for (k, q) in qs.iter().enumerate() {
         let mut p = Panel::new(
@@ -243,10 +231,7 @@ fn fig2(d: &Data) -> Vec<Panel> {
             format!("{} (I → 0)", symbol(q)),
         )
         .log_x();
-        let pts: Vec<(f64, f64, f64)> = mups
-            .iter()
-            .filter_map(|&m| d.fit(a2, m, q).map(|f| (m, f.x_c, f.x_c_err)))
-            .collect();
+        let pts = limits(d, q, mups.iter().map(|&m| (m, a2, m)));
         p.series.push(Series::markers("", 0, pts).with_line());
         panels.push(p);
     }
@@ -296,24 +281,31 @@ fn fig3(d: &Data) -> Vec<Panel> {
     panels
 }
 
+/// Quasistatic limits `(x, X_c, error)` of `q` from the fits at the
+/// `(x, alpha, mu_p)` of `at` that have one.
+fn limits(d: &Data, q: &str, at: impl Iterator<Item = (f64, f64, f64)>) -> Vec<(f64, f64, f64)> {
+    at.filter_map(|(x, a, m)| d.fit(a, m, q).map(|f| (x, f.x_c, f.x_c_err)))
+        .collect()
+}
+
+/// The quasistatic limit of `q` against alpha, one series per mu_p.
+fn limits_against_alpha(d: &Data, q: &str, title: String) -> Panel {
+    let mut p = Panel::new(title, "α", format!("{} (I → 0)", symbol(q)));
+    let alphas = d.alphas();
+    for (c, &m) in d.mups().iter().enumerate() {
+        let pts = limits(d, q, alphas.iter().map(|&a| (a, a, m)));
+        p.series
+            .push(Series::markers(mup_label(m), c, pts).with_line());
+    }
+    p
+}
+
 /// Fig. 4: quasistatic volume fraction and coordination against alpha.
 fn fig4(d: &Data) -> Vec<Panel> {
-    let (alphas, mups) = (d.alphas(), d.mups());
-    [("phi", "(a) φ_c against α"), ("z", "(b) z_c against α")]
-        .iter()
-        .map(|(q, title)| {
-            let mut p = Panel::new(*title, "α", format!("{}  (I → 0)", quantity_label(q)));
-            for (c, &m) in mups.iter().enumerate() {
-                let pts: Vec<(f64, f64, f64)> = alphas
-                    .iter()
-                    .filter_map(|&a| d.fit(a, m, q).map(|f| (a, f.x_c, f.x_c_err)))
-                    .collect();
-                p.series
-                    .push(Series::markers(mup_label(m), c, pts).with_line());
-            }
-            p
-        })
-        .collect()
+    vec![
+        limits_against_alpha(d, "phi", "(a) φ_c against α".into()),
+        limits_against_alpha(d, "z", "(b) z_c against α".into()),
+    ]
 }
 
 /// Nodes (log10 I, log10 mu_p) and the collisional fraction on them for
