@@ -3,7 +3,8 @@
 //! uninterrupted one; a failing run is recorded and does not stop the
 //! others; `rodflow fit` and `rodflow plot` on the finished sweep write
 //! fits and non-empty PNG and SVG files for every figure; bad sweep files
-//! are refused with the place of the bad value.
+//! are refused with the place of the bad value; a second sweep in a
+//! directory in use is refused.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -123,6 +124,14 @@ fn interrupt(spec: &Path, out: &Path, done: usize, signal: &str) -> std::process
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    // A second sweep in the same directory meanwhile is refused.
+    let o = sweep(spec, out);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("is in use by another sweep"),
+        "{}",
+        text(&o)
+    );
     Command::new("kill")
         .args([signal, &child.id().to_string()])
         .status()

@@ -6,7 +6,8 @@
 //! - `runs/<name>/`: one run directory per grid point (a normal run
 //!   directory, plus `sweep_status.json`: done or failed with the error,
 //!   and the configuration hash it refers to; `log.txt`: the run's messages);
-//! - `runs.csv`: the index, rewritten whenever a run ends.
+//! - `runs.csv`: the index, rewritten whenever a run ends;
+//! - `sweep.lock`: the process id of the sweep running in it.
 //!
 //! Starting the same sweep again skips runs recorded as done (or failed,
 //! unless `retry_failed`) for the same configuration, resumes runs that
@@ -105,6 +106,11 @@ impl SweepMonitor for Quiet {
 pub enum SweepError {
     #[error(transparent)]
     Spec(#[from] SpecError),
+    #[error(
+        "{dir} is in use by another sweep (process {pid}); wait for it or stop it \
+         (if no such process runs, remove {dir}/sweep.lock)"
+    )]
+    InUse { dir: PathBuf, pid: String },
     #[error("{context}: {source}")]
     Io {
         context: String,
@@ -144,6 +150,56 @@ fn io_error(context: String) -> impl FnOnce(std::io::Error) -> SweepError {
     move |source| SweepError::Io { context, source }
 }
 
+/// `DIR/sweep.lock` holding the process id while a sweep runs in DIR: a
+/// second sweep in the same directory is refused. A lock whose process is
+/// gone (killed) is taken over; liveness is read from `/proc`, so where
+/// there is no `/proc` every lock counts as stale.
+struct Lock(PathBuf);
+
+impl Lock {
+    fn take(dir: &Path) -> Result<Self, SweepError> {
+        let path = dir.join("sweep.lock");
+        let me = std::process::id().to_string();
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    f.write_all(me.as_bytes())
+                        .map_err(io_error(format!("writing {}", path.display())))?;
+                    return Ok(Lock(path));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
+                    let pid = pid.trim().to_string();
+                    let alive =
+                        !pid.is_empty() && pid != me && Path::new("/proc").join(&pid).exists();
+                    if alive {
+                        return Err(SweepError::InUse {
+                            dir: dir.to_path_buf(),
+                            pid,
+                        });
+                    }
+                    let _ = std::fs::remove_file(&path);
+                }
+                Err(e) => return Err(io_error(format!("creating {}", path.display()))(e)),
+            }
+        }
+        Err(SweepError::InUse {
+            dir: dir.to_path_buf(),
+            pid: "?".into(),
+        })
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// Run (or go on with) the sweep `spec` in `out`.
 pub fn run_sweep(
     spec: &SweepSpec,
@@ -155,6 +211,7 @@ pub fn run_sweep(
     let runs_dir = out.join("runs");
     std::fs::create_dir_all(&runs_dir)
         .map_err(io_error(format!("creating {}", runs_dir.display())))?;
+    let _lock = Lock::take(out)?;
     write_atomic(&out.join("sweep.toml"), spec.text.as_bytes())
         .map_err(io_error(format!("writing {}/sweep.toml", out.display())))?;
     let threads = spec.threads_per_run.max(1);
