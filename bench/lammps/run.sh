@@ -1,18 +1,36 @@
 #!/usr/bin/env bash
-# rodflow against LAMMPS on the same sheared frictional sphere packing, one
-# thread each, in one invocation; prints both costs per particle-step and
-# their ratio (medians of REPEATS runs).
+# rodflow against LAMMPS on the same sheared frictional packing, one thread
+# each, in one invocation; prints both costs per particle-step and their
+# ratio (medians of REPEATS runs).
 #
-#   bench/lammps/run.sh [N] [STEPS] [REPEATS]      defaults: 1000 5000 3
+#   bench/lammps/run.sh [N] [STEPS] [REPEATS]        spheres; defaults 1000 5000 3
+#   bench/lammps/run.sh rods [N] [STEPS] [REPEATS]   rods;    defaults 1000 1000 3
 #
-# rodflow prepares the packing (compression, then shear), writes it as a
-# LAMMPS data file with the same parameters (bench/lammps/shear.in reads
+# Spheres: rodflow prepares the packing (compression, then shear), writes it
+# as a LAMMPS data file with the same parameters (bench/lammps/shear.in reads
 # them) and times itself; LAMMPS then shears the same packing for the same
-# number of steps, with and without a y barostat. Installs Debian's lammps
-# package when `lmp` is missing.
+# number of steps, with and without a y barostat.
+#
+# Rods (alpha = 2, mu_p = 0.4): `rodflow run` prepares and shears the
+# packing (to strain RODS_STRAIN, default 0.5) into the work directory;
+# bench/lammps/rods.py turns its last trajectory frame into a LAMMPS BODY
+# data file (atom_style body rounded/polyhedron) plus the model's variables;
+# LAMMPS times STEPS steps of it with bench/lammps/rods.in (fix nve/body,
+# constant volume: see rods.in for what differs from rodflow's model, in
+# particular the contacts that LAMMPS's pair style does not see), and
+# `rodflow bench --state` times the same checkpointed state (y barostat).
+# Needs python3 with numpy and gsd.
+#
+# RODFLOW=/path/to/rodflow uses that binary and skips the cargo build.
+# Installs Debian's lammps package when `lmp` is missing.
 set -euo pipefail
+mode=spheres
+if [ "${1:-}" = rods ]; then
+  mode=rods
+  shift
+fi
 N=${1:-1000}
-STEPS=${2:-5000}
+if [ "$mode" = rods ]; then STEPS=${2:-1000}; else STEPS=${2:-5000}; fi
 REPEATS=${3:-3}
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$here/../.."
@@ -27,23 +45,59 @@ if ! command -v lmp > /dev/null; then
     sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -q lammps > "$work/apt.log"
   fi
 fi
-(cd "$root" && cargo build --release --quiet)
-rodflow="$root/target/release/rodflow"
+if [ -n "${RODFLOW:-}" ]; then
+  rodflow="$RODFLOW"
+else
+  (cd "$root" && cargo build --release --quiet)
+  rodflow="$root/target/release/rodflow"
+fi
 
 median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+json_cost() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['microseconds_per_particle_step'])" "$1"; }
+# "Loop time of T on 1 procs for S steps with N atoms" -> microseconds per particle-step
+loop_cost() { awk -v n="$N" -v s="$STEPS" '/^Loop time of/ {print $4 / (n * s) * 1e6}' "$1" | tail -1; }
+
+if [ "$mode" = rods ]; then
+  strain=${RODS_STRAIN:-0.5}
+  echo "workload: $N rods, alpha = 2, polydispersity 0.1, mu_p = 0.4, e = 0.5, I = 0.1, p_y = 1e-3, $STEPS steps, 1 thread" >&2
+  "$rodflow" run --out "$work/rods" --quiet \
+    --set particles.count="$N" --set particles.aspect_ratio=2 --set contact.friction=0.4 \
+    --set run.strain="$strain" --set run.threads=1 \
+    --set trajectory.enabled=true --set trajectory.every_strain="$strain" > "$work/run.log" 2>&1 \
+    || { cat "$work/run.log" >&2; exit 1; }
+  python3 "$here/rods.py" "$work/rods/trajectory.gsd" "$work/rods.data" "$work/rods.params"
+  "$rodflow" bench --state "$work/rods" --steps "$STEPS" --threads 1 --repeats "$REPEATS" \
+    --json > "$work/rodflow.json" 2> "$work/bench.log" || { cat "$work/bench.log" >&2; exit 1; }
+  ours=$(json_cost "$work/rodflow.json")
+  lammps=$(for _ in $(seq "$REPEATS"); do
+    OMP_NUM_THREADS=1 lmp -nocite -log none -screen "$work/lmp.out" -in "$here/rods.in" \
+      -var data "$work/rods.data" -var params "$work/rods.params" -var steps "$STEPS" > /dev/null
+    loop_cost "$work/lmp.out"
+  done | median)
+  # Sanity: the thermo lines of the last LAMMPS run (atoms, L_y, tilt, virial p_yy, sigma_xy, pe).
+  awk '/^ *Step/ {on=1} /^Loop time/ {on=0} on' "$work/lmp.out" | sed 's/^/  LAMMPS: /' >&2
+  printf '%-44s %10s\n' "cost per rod-step (us)" "median"
+  printf '%-44s %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours"
+  printf '%-44s %10.4f\n' "LAMMPS BODY rounded/polyhedron (1 thread)" "$lammps"
+  python3 - "$ours" "$lammps" <<'PY'
+import sys
+ours, lammps = map(float, sys.argv[1:])
+print(f"ratio rodflow / LAMMPS BODY: {ours / lammps:.3f} (LAMMPS at constant volume; its pair style misses cap contacts)")
+PY
+  exit 0
+fi
 
 echo "workload: $N spheres, polydispersity 0.1, mu_p = 0.4, e = 0.5, I = 0.1, p_y = 1e-3, $STEPS steps, 1 thread" >&2
 "$rodflow" bench --particles "$N" --aspect-ratio 1 --friction 0.4 --steps "$STEPS" \
   --threads 1 --repeats "$REPEATS" --json --lammps-data "$work/packing.data" > "$work/rodflow.json"
-ours=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['microseconds_per_particle_step'])" "$work/rodflow.json")
+ours=$(json_cost "$work/rodflow.json")
 
 lammps_cost() { # barostat flag -> median microseconds per particle-step
   for _ in $(seq "$REPEATS"); do
     OMP_NUM_THREADS=1 lmp -nocite -log none -screen "$work/lmp.out" -in "$here/shear.in" \
       -var data "$work/packing.data" -var params "$work/packing.params" \
       -var steps "$STEPS" -var barostat "$1" > /dev/null
-    # "Loop time of T on 1 procs for S steps with N atoms"
-    awk -v n="$N" -v s="$STEPS" '/^Loop time of/ {print $4 / (n * s) * 1e6}' "$work/lmp.out" | tail -1
+    loop_cost "$work/lmp.out"
   done | median
 }
 plain=$(lammps_cost 0)
