@@ -207,6 +207,16 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
         serde_json::from_str(&std::fs::read_to_string(a.join("fits.json")).unwrap()).unwrap();
     assert_eq!(json["fits"].as_array().unwrap().len(), 20);
 
+    // beta fixed: 2 parameters per fit, dof = 1, noted.
+    let o = rodflow(&["fit", a.to_str().unwrap(), "--i-max", "0.3", "--beta", "1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let fixed = std::fs::read_to_string(a.join("fits.csv")).unwrap();
+    assert_eq!(
+        fixed.lines().filter(|l| l.ends_with(",beta fixed")).count(),
+        20,
+        "{fixed}"
+    );
+
     // Figures: every one has data here.
     let o = rodflow(&["plot", a.to_str().unwrap(), "--i-max", "0.3"]);
     assert!(o.status.success(), "{}", text(&o));

@@ -39,6 +39,8 @@ pub struct PowerLawFit {
     pub p_value: f64,
     /// `beta` ended on a bound of its search interval.
     pub beta_at_bound: bool,
+    /// `beta` was fixed, not fitted (`beta_err` is 0, `dof = n - 2`).
+    pub beta_fixed: bool,
 }
 
 impl PowerLawFit {
@@ -152,6 +154,60 @@ pub fn fit_power_law(points: &[Point]) -> Option<PowerLawFit> {
             gamma_q(0.5 * dof as f64, 0.5 * chi2_min)
         },
         beta_at_bound: beta < BETA_MIN * 1.01 || beta > BETA_MAX * 0.99,
+        beta_fixed: false,
+    })
+}
+
+/// Fit `X_c` and `X_1` with `beta` fixed (at least 2 distinct positive `x`):
+/// a linear weighted least-squares problem, with the exact covariance of
+/// the two parameters and `dof = n - 2`.
+pub fn fit_power_law_fixed(points: &[Point], beta: f64) -> Option<PowerLawFit> {
+    let mut xs: Vec<f64> = points.iter().map(|p| p.x).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    if xs.len() < 2
+        || !(beta > 0.0 && beta.is_finite())
+        || points
+            .iter()
+            .any(|p| !(p.x > 0.0 && p.sigma > 0.0 && p.y.is_finite() && p.sigma.is_finite()))
+    {
+        return None;
+    }
+    let (x_c, x_1, chi2) = linear(points, beta);
+    if !x_c.is_finite() {
+        return None;
+    }
+    let (mut s, mut su, mut suu) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (w, u) = (1.0 / (p.sigma * p.sigma), p.x.powf(beta));
+        s += w;
+        su += w * u;
+        suu += w * u * u;
+    }
+    let det = s * suu - su * su;
+    let mut covariance = [[0.0; 3]; 3];
+    covariance[0][0] = suu / det;
+    covariance[1][1] = s / det;
+    covariance[0][1] = -su / det;
+    covariance[1][0] = -su / det;
+    let dof = points.len() - 2;
+    Some(PowerLawFit {
+        x_c,
+        x_c_err: covariance[0][0].sqrt(),
+        x_1,
+        x_1_err: covariance[1][1].sqrt(),
+        beta,
+        beta_err: 0.0,
+        covariance,
+        chi2,
+        dof,
+        p_value: if dof == 0 {
+            1.0
+        } else {
+            gamma_q(0.5 * dof as f64, 0.5 * chi2)
+        },
+        beta_at_bound: false,
+        beta_fixed: true,
     })
 }
 
@@ -342,6 +398,42 @@ mod tests {
         assert!((gamma_q(1.0, 0.7) - (-0.7f64).exp()).abs() < 1e-12);
         // 20 dof, chi^2 = 60: exp(-30) sum_{k<10} 30^k / k!.
         assert!((gamma_q(10.0, 30.0) / 7.121_750_862_815_577e-6 - 1.0).abs() < 1e-9);
+    }
+
+    /// With beta fixed at its true value, X_c and X_1 are unbiased and
+    /// within their stated errors as often as a normal distribution says.
+    #[test]
+    fn fixed_beta_errors_are_calibrated() {
+        let (c0, a0, b0) = (0.4, 0.8, 1.0);
+        let xs = [0.025, 0.05, 0.1, 0.2];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let trials = 400;
+        let mut within = [0usize; 2];
+        for _ in 0..trials {
+            let points: Vec<Point> = xs
+                .iter()
+                .map(|&x| Point {
+                    x,
+                    y: c0 + a0 * x + 0.005 * normal(&mut rng),
+                    sigma: 0.005,
+                })
+                .collect();
+            let f = fit_power_law_fixed(&points, b0).unwrap();
+            assert!(f.beta_fixed && f.dof == 2 && f.beta == b0);
+            within[0] += ((f.x_c - c0).abs() < f.x_c_err) as usize;
+            within[1] += ((f.x_1 - a0).abs() < f.x_1_err) as usize;
+        }
+        for w in within {
+            let one = w as f64 / trials as f64;
+            assert!((0.6..0.76).contains(&one), "{one} within 1 sigma");
+        }
+        let p = |x| Point {
+            x,
+            y: 1.0,
+            sigma: 0.1,
+        };
+        assert!(fit_power_law_fixed(&[p(0.1), p(0.1)], 1.0).is_none());
+        assert!(fit_power_law_fixed(&[p(0.1), p(0.2)], 1.0).is_some());
     }
 
     #[test]

@@ -5,7 +5,7 @@ pub mod fit;
 
 use crate::io::write_atomic;
 use crate::sweep::index::{number, RunsTable};
-use fit::{fit_power_law, Point, PowerLawFit};
+use fit::{fit_power_law, fit_power_law_fixed, Point, PowerLawFit};
 use serde::Serialize;
 use std::path::Path;
 
@@ -19,6 +19,8 @@ pub struct FitOptions {
     pub quantities: Vec<String>,
     pub i_min: f64,
     pub i_max: f64,
+    /// Fix the exponent instead of fitting it.
+    pub beta: Option<f64>,
 }
 
 impl Default for FitOptions {
@@ -27,6 +29,7 @@ impl Default for FitOptions {
             quantities: DEFAULT_QUANTITIES.iter().map(|s| s.to_string()).collect(),
             i_min: 1e-3,
             i_max: 1e-1,
+            beta: None,
         }
     }
 }
@@ -95,13 +98,17 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
                 })
                 .collect();
             points.sort_by(|a, b| a.x.total_cmp(&b.x));
-            let fit = fit_power_law(&points);
+            let fit = match options.beta {
+                Some(beta) => fit_power_law_fixed(&points, beta),
+                None => fit_power_law(&points),
+            };
             let reason = fit.is_none().then(|| {
                 format!(
-                    "{} points with an error bar in {} <= I <= {}: 3 distinct I are needed",
+                    "{} points with an error bar in {} <= I <= {}: {} distinct I are needed",
                     points.len(),
                     options.i_min,
-                    options.i_max
+                    options.i_max,
+                    if options.beta.is_some() { 2 } else { 3 }
                 )
             });
             out.push(GroupFit {
@@ -177,7 +184,9 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
                 rec.push(f.points.len().to_string());
                 rec.push(lo.to_string());
                 rec.push(hi.to_string());
-                rec.push(if p.beta_at_bound {
+                rec.push(if p.beta_fixed {
+                    "beta fixed".to_string()
+                } else if p.beta_at_bound {
                     format!(
                         "beta at the bound of [{}, {}]",
                         fit::BETA_MIN,
@@ -204,6 +213,7 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
     let json = serde_json::json!({
         "model": "X(I) = X_c + X_1 I^beta, weighted by 1/stderr^2 of the steady-state means",
         "I_range": [options.i_min, options.i_max],
+        "beta_fixed": options.beta,
         "beta_range": [fit::BETA_MIN, fit::BETA_MAX],
         "fits": fits,
     });

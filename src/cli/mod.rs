@@ -149,6 +149,9 @@ pub struct FitRange {
     /// Largest I used in the fits.
     #[arg(long, default_value_t = 1e-1)]
     pub i_max: f64,
+    /// Fix the exponent beta instead of fitting it (e.g. 1 for few points).
+    #[arg(long)]
+    pub beta: Option<f64>,
 }
 
 impl FitRange {
@@ -156,6 +159,7 @@ impl FitRange {
         let mut o = crate::analysis::FitOptions {
             i_min: self.i_min,
             i_max: self.i_max,
+            beta: self.beta,
             ..Default::default()
         };
         if !quantities.is_empty() {
