@@ -18,6 +18,9 @@ struct SweepTerminal {
     quiet: bool,
     bar: Option<ProgressBar>,
     last: Mutex<Option<Instant>>,
+    /// Warnings already shown: the same advice for every run of a grid is
+    /// printed once (each run's log.txt has all of them).
+    shown: Mutex<std::collections::HashSet<String>>,
 }
 
 fn hms(s: f64) -> String {
@@ -66,6 +69,10 @@ impl SweepMonitor for SweepTerminal {
     }
 
     fn message(&self, run: &str, text: &str) {
+        if text.starts_with("warning") && !self.shown.lock().expect("lock").insert(text.to_string())
+        {
+            return;
+        }
         let text = format!("{run}: {text}");
         match &self.bar {
             Some(b) => b.println(text),
@@ -140,7 +147,7 @@ fn read_spec(file: &Path) -> Result<(SweepSpec, Vec<sweep::PlannedRun>, String, 
 
 /// `rodflow sweep FILE --dry-run`: the runs and their estimated cost.
 pub fn dry_run(file: &Path) -> Result<(), Report> {
-    let (spec, runs, _, _) = read_spec(file)?;
+    let (_, runs, _, _) = read_spec(file)?;
     let mut total = 0.0;
     println!(
         "{:<40} {:>9} {:>12} {:>14}",
@@ -155,15 +162,15 @@ pub fn dry_run(file: &Path) -> Result<(), Report> {
             r.name, r.config.particles.count, d.shear_steps, cost
         );
     }
-    let hours = total * SECONDS_PER_PARTICLE_STEP / 3600.0;
+    let seconds = total * SECONDS_PER_PARTICLE_STEP;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
-        "{} runs, {total:.3e} particle-steps of shear (plus preparation): roughly {hours:.2} core-hours \
-         at {} us per particle-step, {:.2} hours on the {cores} cores here ({} threads per run)",
+        "{} runs, {total:.3e} particle-steps of shear (plus preparation): roughly {} (h:mm:ss) \
+         on one core at {} us per particle-step, {} on the {cores} cores here",
         runs.len(),
+        hms(seconds),
         SECONDS_PER_PARTICLE_STEP * 1e6,
-        hours / cores as f64,
-        spec.threads_per_run
+        hms(seconds / cores as f64),
     );
     Ok(())
 }
@@ -202,6 +209,7 @@ pub fn sweep(
             b
         }),
         last: Mutex::new(None),
+        shown: Mutex::new(Default::default()),
     };
     let options = SweepOptions {
         jobs,
