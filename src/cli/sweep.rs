@@ -32,11 +32,15 @@ fn hms(s: f64) -> String {
 }
 
 fn line(o: &Overview) -> String {
-    let running: Vec<String> = o
+    let mut running: Vec<String> = o
         .running
         .iter()
+        .take(4)
         .map(|(n, f)| format!("{n} {:.0}%", 100.0 * f))
         .collect();
+    if o.running.len() > 4 {
+        running.push(format!("+{} more", o.running.len() - 4));
+    }
     format!(
         "{}/{} done, {} failed, running {} [{}], {} left ({} jobs x {} threads)",
         o.done,
@@ -203,9 +207,7 @@ pub fn sweep(
         quiet,
         bar: (!quiet && std::io::stderr().is_terminal()).then(|| {
             let b = ProgressBar::new(runs.len() as u64);
-            b.set_style(
-                ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"),
-            );
+            b.set_style(ProgressStyle::with_template("{bar:30} {msg}").expect("template"));
             b
         }),
         last: Mutex::new(None),
