@@ -153,7 +153,7 @@ pub fn fit_power_law(points: &[Point]) -> Option<PowerLawFit> {
         } else {
             gamma_q(0.5 * dof as f64, 0.5 * chi2_min)
         },
-        beta_at_bound: beta < BETA_MIN * 1.01 || beta > BETA_MAX * 0.99,
+        beta_at_bound: !(BETA_MIN * 1.01..=BETA_MAX * 0.99).contains(&beta),
         beta_fixed: false,
     })
 }

@@ -61,10 +61,8 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
         .into_iter()
         .filter(|p| p != INERTIAL_NUMBER)
         .collect();
-    let mut groups: Vec<(
-        Vec<(String, f64)>,
-        Vec<&std::collections::BTreeMap<String, String>>,
-    )> = Vec::new();
+    type Row = std::collections::BTreeMap<String, String>;
+    let mut groups: Vec<(Vec<(String, f64)>, Vec<&Row>)> = Vec::new();
     for row in table.done() {
         let key: Vec<(String, f64)> = params
             .iter()

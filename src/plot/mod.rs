@@ -559,9 +559,12 @@ fn fig8(d: &Data) -> Vec<Panel> {
     vec![a, b]
 }
 
+/// Polygons with their values (a colour map's cells).
+type Cells = Vec<(Vec<(f64, f64)>, f64)>;
+
 /// The surface map of a run drawn on the grain's profile: per (part,
 /// band) the area-weighted mean over the azimuth sectors of `column`.
-fn surface_cells(d: &Data, run: &Run, column: &str) -> Vec<(Vec<(f64, f64)>, f64)> {
+fn surface_cells(d: &Data, run: &Run, column: &str) -> Cells {
     let Some((h, rows)) = d.table(run, "surface_map.csv") else {
         return Vec::new();
     };
@@ -648,7 +651,8 @@ fn fig9(d: &Data, alpha: f64) -> Vec<Panel> {
         ("power_norm", "N⟨P_k⟩A / (σxy γ̇ V A_k)"),
     ];
     let chosen = spread(&mups, 4);
-    let maps: Vec<Vec<Vec<(Vec<(f64, f64)>, f64)>>> = chosen
+    // maps[mu_p][column]: the cells of one surface map.
+    let maps: Vec<Vec<Cells>> = chosen
         .iter()
         .map(|&m| {
             columns
@@ -728,7 +732,9 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
     let out = dir.join("figures");
     std::fs::create_dir_all(&out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let alphas = data.alphas();
-    let mut figures: Vec<(String, String, Vec<Panel>, usize, (u32, u32))> = vec![
+    // (file name, title, panels, columns, pixels per panel)
+    type Planned = (String, String, Vec<Panel>, usize, (u32, u32));
+    let mut figures: Vec<Planned> = vec![
         (
             "fig2_rheology".into(),
             "Rheology: μ(I), N₁/p, N₂/p and their quasistatic limits".into(),
