@@ -51,6 +51,10 @@ pub struct NeighbourList {
     scratch: Vec<Pair>,
     #[serde(skip)]
     counts: Vec<u32>,
+    /// The new pairs of each chunk of particles, found in one pass and
+    /// then concatenated (capacity kept across builds).
+    #[serde(skip)]
+    chunk_pairs: Vec<Vec<Pair>>,
     #[serde(skip)]
     keys: history::KeyScratch,
 }
@@ -87,7 +91,10 @@ impl NeighbourList {
     /// Bytes held by the list, its history, the grid and scratch buffers.
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
-        (self.pairs.capacity() + self.scratch.capacity()) * size_of::<Pair>()
+        (self.pairs.capacity()
+            + self.scratch.capacity()
+            + self.chunk_pairs.iter().map(Vec::capacity).sum::<usize>())
+            * size_of::<Pair>()
             + 4 * (self.adjacency_start.capacity()
                 + self.adjacency.capacity()
                 + self.counts.capacity())
@@ -141,43 +148,36 @@ impl NeighbourList {
         }
         self.grid.build(&particles.pos, domain, self.r_list);
 
-        // Pass 1: count the partners with a larger identity.
-        self.counts.resize(n, 0);
+        // One pass: each chunk of particles collects its pairs (partners with
+        // a larger identity, by increasing index), then the chunks are
+        // concatenated in order.
         let (grid, skin, r_list) = (&self.grid, self.skin, self.r_list);
-        self.counts
-            .par_chunks_mut(CHUNK)
+        self.chunk_pairs.resize_with(n.div_ceil(CHUNK), Vec::new);
+        self.chunk_pairs
+            .par_iter_mut()
             .enumerate()
-            .for_each(|(c, counts)| {
-                for (k, count) in counts.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    *count = 0;
-                    for_each_partner(grid, particles, domain, skin, r_list, i, |_| *count += 1);
+            .for_each(|(c, out)| {
+                out.clear();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let start = out.len();
+                    for_each_partner(grid, particles, domain, skin, r_list, i, |j| {
+                        out.push(Pair::new(
+                            i as u32,
+                            j as u32,
+                            particles.id[i],
+                            particles.id[j],
+                        ));
+                    });
+                    out[start..].sort_unstable_by_key(|p| p.j);
                 }
             });
-        // Pass 2: fill each particle's slice of the new list.
-        let total: usize = self.counts.iter().map(|&c| c as usize).sum();
+        let total: usize = self.chunk_pairs.iter().map(Vec::len).sum();
         let mut new = std::mem::take(&mut self.scratch);
         new.clear();
-        new.resize(total, Pair::default());
-        let mut slices: Vec<&mut [Pair]> = Vec::with_capacity(n.div_ceil(CHUNK));
-        let mut rest = &mut new[..];
-        for counts in self.counts.chunks(CHUNK) {
-            let len: usize = counts.iter().map(|&c| c as usize).sum();
-            let (head, tail) = rest.split_at_mut(len);
-            slices.push(head);
-            rest = tail;
+        new.reserve(total);
+        for chunk in &self.chunk_pairs {
+            new.extend_from_slice(chunk);
         }
-        slices.into_par_iter().enumerate().for_each(|(c, out)| {
-            let mut k = 0;
-            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let start = k;
-                for_each_partner(grid, particles, domain, skin, r_list, i, |j| {
-                    out[k] = Pair::new(i as u32, j as u32, particles.id[i], particles.id[j]);
-                    k += 1;
-                });
-                out[start..k].sort_unstable_by_key(|p| p.j);
-            }
-        });
         // The list stays in particle-index order (spatially coherent after
         // the Morton re-sorting); the history is matched by key.
         self.lost_contacts += history::transfer(&self.pairs, &mut new, &mut self.keys) as u64;
