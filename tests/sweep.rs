@@ -161,7 +161,8 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
     assert!(index.contains(",pending,"), "{index}");
     // SIGKILL later on: nothing is written at the kill.
     let status = interrupt(&spec, &b, done_count(&b) + 1, "-KILL");
-    assert!(!status.success());
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(9), "{status:?}");
     let o = sweep(&spec, &b);
     assert!(o.status.success(), "{}", text(&o));
 
@@ -216,6 +217,18 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
         20,
         "{fixed}"
     );
+    // 3 points, 2 parameters: one degree of freedom and a p-value in (0, 1].
+    let head: Vec<&str> = fixed.lines().next().unwrap().split(',').collect();
+    let (dof, pv) = (
+        head.iter().position(|h| *h == "dof").unwrap(),
+        head.iter().position(|h| *h == "p_value").unwrap(),
+    );
+    for line in fixed.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[dof], "1", "{line}");
+        let p: f64 = f[pv].parse().unwrap();
+        assert!(p > 0.0 && p <= 1.0, "{line}");
+    }
 
     // Figures: every one has data here.
     let o = rodflow(&["plot", a.to_str().unwrap(), "--i-max", "0.3"]);
@@ -366,4 +379,40 @@ fn bad_sweep_files_point_at_the_value() {
         assert!(!t.contains("panicked"), "{t}");
         assert!(!tmp.path().join("o").exists(), "{spec}: wrote outputs");
     }
+}
+
+#[test]
+fn a_run_directory_of_another_configuration_is_not_mixed_in() {
+    let tmp = temp();
+    let one = SPEC.replace(
+        "particles.aspect_ratio = [1.0, 2.0]\ncontact.friction = [0.1, 1.0]\nshear.inertial_number = [0.1, 0.2, 0.3]",
+        "shear.inertial_number = [0.1]",
+    );
+    assert!(one.contains("[0.1]\n"), "{one}");
+    let spec = write_spec(tmp.path(), "one.toml", &one);
+    let out = tmp.path().join("s");
+    // A stale lock (no such process) is taken over.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("sweep.lock"), "999999999").unwrap();
+    assert_eq!(interrupt(&spec, &out, 0, "-INT").code(), Some(130));
+    // The sweep file now asks for another packing; the run directory's
+    // config.toml is gone, but its checkpoint tells.
+    let changed = write_spec(
+        tmp.path(),
+        "one.toml",
+        &one.replace("count = 100", "count = 120"),
+    );
+    for e in std::fs::read_dir(out.join("runs")).unwrap() {
+        std::fs::remove_file(e.unwrap().path().join("config.toml")).unwrap();
+    }
+    let o = sweep(&changed, &out);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(
+        index.contains(",failed,")
+            && index.contains("another configuration")
+            && index.contains("particles.count"),
+        "{index}"
+    );
+    assert!(!out.join("sweep.lock").exists(), "lock left behind");
 }

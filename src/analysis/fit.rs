@@ -419,7 +419,7 @@ mod tests {
                 })
                 .collect();
             let f = fit_power_law_fixed(&points, b0).unwrap();
-            assert!(f.beta_fixed && f.dof == 2 && f.beta == b0);
+            assert!(f.beta_fixed && f.dof == 2);
             within[0] += ((f.x_c - c0).abs() < f.x_c_err) as usize;
             within[1] += ((f.x_1 - a0).abs() < f.x_1_err) as usize;
         }

@@ -37,8 +37,11 @@ impl Default for FitOptions {
 /// The fit of one quantity for one group of runs (same parameters but I).
 #[derive(Clone, Debug, Serialize)]
 pub struct GroupFit {
-    /// The group's parameters (every parameter column but I).
+    /// The group's parameters (every parameter column but I) as numbers
+    /// (NaN for a value that is not one, e.g. `true`)...
     pub group: Vec<(String, f64)>,
+    /// ... and as written in `runs.csv` (what groups the runs).
+    pub labels: Vec<(String, String)>,
     pub quantity: String,
     /// The points used: (I, mean, stderr).
     pub points: Vec<Point>,
@@ -62,26 +65,37 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
         .filter(|p| p != INERTIAL_NUMBER)
         .collect();
     type Row = std::collections::BTreeMap<String, String>;
-    let mut groups: Vec<(Vec<(String, f64)>, Vec<&Row>)> = Vec::new();
+    // Grouped by the values' text, so that non-numeric values (`true`,
+    // `"auto"`) keep their groups apart.
+    let mut groups: Vec<(Vec<(String, String)>, Vec<&Row>)> = Vec::new();
     for row in table.done() {
-        let key: Vec<(String, f64)> = params
+        let key: Vec<(String, String)> = params
             .iter()
-            .map(|p| (p.clone(), number(row, p).unwrap_or(f64::NAN)))
+            .map(|p| (p.clone(), row.get(p).cloned().unwrap_or_default()))
             .collect();
-        match groups.iter_mut().find(|(k, _)| same(k, &key)) {
+        match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, rows)) => rows.push(row),
             None => groups.push((key, vec![row])),
         }
     }
+    // Numerically where the values are numbers, else by their text.
+    let order = |a: &str, b: &str| match (a.parse::<f64>(), b.parse::<f64>()) {
+        (Ok(x), Ok(y)) => x.total_cmp(&y),
+        _ => a.cmp(b),
+    };
     groups.sort_by(|a, b| {
         a.0.iter()
             .zip(&b.0)
-            .map(|(x, y)| x.1.total_cmp(&y.1))
+            .map(|(x, y)| order(&x.1, &y.1))
             .find(|o| o.is_ne())
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     let mut out = Vec::new();
-    for (group, rows) in &groups {
+    for (labels, rows) in &groups {
+        let group: Vec<(String, f64)> = labels
+            .iter()
+            .map(|(k, v)| (k.clone(), v.parse().unwrap_or(f64::NAN)))
+            .collect();
         for q in &options.quantities {
             let mut points: Vec<Point> = rows
                 .iter()
@@ -111,6 +125,7 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
             });
             out.push(GroupFit {
                 group: group.clone(),
+                labels: labels.clone(),
                 quantity: q.clone(),
                 points,
                 fit,
@@ -119,10 +134,6 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
         }
     }
     out
-}
-
-fn same(a: &[(String, f64)], b: &[(String, f64)]) -> bool {
-    a.iter().zip(b).all(|(x, y)| x.1.to_bits() == y.1.to_bits())
 }
 
 /// Fit the sweep in `dir` and write `dir/fits.csv` and `dir/fits.json`.
@@ -158,7 +169,7 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
     let csv_err = |e: csv::Error| e.to_string();
     w.write_record(&header).map_err(csv_err)?;
     for f in &fits {
-        let mut rec: Vec<String> = f.group.iter().map(|(_, v)| v.to_string()).collect();
+        let mut rec: Vec<String> = f.labels.iter().map(|(_, v)| v.clone()).collect();
         rec.push(f.quantity.clone());
         let (lo, hi) = (
             f.points.first().map_or(f64::NAN, |p| p.x),

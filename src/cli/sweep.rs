@@ -265,7 +265,7 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
     let ok = fits.iter().filter(|f| f.fit.is_some()).count();
     for f in &fits {
         let group: Vec<String> = f
-            .group
+            .labels
             .iter()
             .map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k)))
             .collect();

@@ -562,12 +562,17 @@ pub fn level_set(
                 2 => out.push((cross[0], cross[1])),
                 4 => {
                     let mean = c.iter().map(|p| p.2).sum::<f64>() / 4.0;
+                    // Crossings are on edges 0..3 in order (edge e joins
+                    // corners e and e + 1). A centre on corner 0's side
+                    // joins corners 0 and 2: the lines cut off corners 1
+                    // (edges 0, 1) and 3 (edges 2, 3); otherwise they cut
+                    // off corners 0 (edges 3, 0) and 2 (edges 1, 2).
                     if (mean - level) * (c[0].2 - level) > 0.0 {
-                        out.push((cross[0], cross[3]));
-                        out.push((cross[1], cross[2]));
-                    } else {
                         out.push((cross[0], cross[1]));
                         out.push((cross[2], cross[3]));
+                    } else {
+                        out.push((cross[0], cross[3]));
+                        out.push((cross[1], cross[2]));
                     }
                 }
                 _ => {}
@@ -592,6 +597,25 @@ mod tests {
         for (a, b) in segs {
             assert!((a.0 - 0.5).abs() < 1e-12 && (b.0 - 0.5).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn saddles_keep_the_centre_side_connected() {
+        // Corners (0,0) 0.8, (1,0) 0.2, (1,1) 0.9, (0,1) 0.3; mean 0.55 is
+        // above the level like the high corners, so the two lines cut off
+        // the low corners (1,0) and (0,1).
+        let grid = vec![vec![0.8, 0.2], vec![0.3, 0.9]];
+        let segs = level_set(&[0.0, 1.0], &[0.0, 1.0], &grid, 0.5);
+        assert_eq!(segs.len(), 2);
+        let cuts_off = |corner: (f64, f64)| {
+            segs.iter().any(|(a, b)| {
+                // Both ends on the two edges through this corner.
+                let on = |p: &(f64, f64)| p.0 == corner.0 || p.1 == corner.1;
+                on(a) && on(b)
+            })
+        };
+        assert!(cuts_off((1.0, 0.0)) && cuts_off((0.0, 1.0)), "{segs:?}");
+        assert!(!cuts_off((0.0, 0.0)) && !cuts_off((1.0, 1.0)), "{segs:?}");
     }
 
     #[test]

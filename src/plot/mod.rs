@@ -335,6 +335,9 @@ fn regime_grid(d: &Data, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
 /// Cell edges around nodes: midpoints, half a spacing beyond the ends.
 fn edges(nodes: &[f64]) -> Vec<f64> {
     let n = nodes.len();
+    if n == 0 {
+        return Vec::new();
+    }
     if n == 1 {
         return vec![nodes[0] - 0.25, nodes[0] + 0.25];
     }
@@ -820,4 +823,59 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
             .extend(chart::save(&figure, &out.join(&name))?);
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(alpha: f64, mup: f64, i: f64, cf: f64) -> Run {
+        let mut row = BTreeMap::new();
+        row.insert("collisional_fraction".to_string(), cf.to_string());
+        row.insert("mu".to_string(), "0.3".to_string());
+        row.insert("mu_err".to_string(), "0.01".to_string());
+        Run {
+            name: format!("a{alpha}_m{mup}_i{i}"),
+            alpha,
+            mup,
+            i,
+            row,
+        }
+    }
+
+    fn data(runs: Vec<Run>) -> Data {
+        Data {
+            dir: PathBuf::from("/nonexistent"),
+            runs,
+            fits: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn frictionless_only_sweeps_have_no_regime_map() {
+        // mu_p = 0 cannot go on a log axis: no cells, no panic.
+        let d = data(vec![run(2.0, 0.0, 0.01, 0.9), run(2.0, 0.0, 0.1, 0.95)]);
+        let panels = fig5(&d);
+        assert!(!panels[0].has_data() && !panels[1].has_data());
+        // Distribution files and columns missing: empty panels, no panic.
+        for panels in [
+            fig2(&d),
+            fig3(&d),
+            fig4(&d),
+            fig6(&d),
+            fig8(&d),
+            fig9(&d, 2.0),
+        ] {
+            assert!(panels.iter().all(|p| !p.has_data() || p.map.is_none()));
+        }
+        assert!(fig9(&d, 2.0).iter().all(|p| !p.has_data()));
+    }
+
+    #[test]
+    fn one_value_per_axis_is_drawn() {
+        let d = data(vec![run(2.0, 0.1, 0.01, 0.4)]);
+        let panels = fig5(&d);
+        assert!(panels[0].has_data(), "a single cell");
+        assert!(panels[0].map.as_ref().unwrap().contour.is_empty());
+    }
 }

@@ -24,7 +24,7 @@ pub use spec::{PlannedRun, SpecError, SweepSpec};
 use crate::config::Config;
 use crate::error::RunError;
 use crate::io::{checkpoint, write_atomic};
-use crate::runner::{self, Monitor, Options, Progress, RESUMABLE_KEYS};
+use crate::runner::{self, state::RunState, Monitor, Options, Progress, RESUMABLE_KEYS};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -151,46 +151,50 @@ fn io_error(context: String) -> impl FnOnce(std::io::Error) -> SweepError {
 }
 
 /// `DIR/sweep.lock` holding the process id while a sweep runs in DIR: a
-/// second sweep in the same directory is refused. A lock whose process is
-/// gone (killed) is taken over; liveness is read from `/proc`, so where
-/// there is no `/proc` every lock counts as stale.
+/// second sweep in the same directory is refused. The file appears with
+/// its content (a complete temporary file hard-linked into place), so it is
+/// never seen empty. A lock whose process is gone (killed) is taken over by
+/// an atomic rename, then read back: of two sweeps taking over at once,
+/// the one whose id is not in the file gives up. Liveness is read from
+/// `/proc` of this host (where there is no `/proc` every lock counts as
+/// stale; a sweep on another host sharing the directory is not seen).
 struct Lock(PathBuf);
 
 impl Lock {
     fn take(dir: &Path) -> Result<Self, SweepError> {
         let path = dir.join("sweep.lock");
         let me = std::process::id().to_string();
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&path)
-            {
-                Ok(mut f) => {
-                    f.write_all(me.as_bytes())
-                        .map_err(io_error(format!("writing {}", path.display())))?;
-                    return Ok(Lock(path));
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
-                    let pid = pid.trim().to_string();
-                    let alive =
-                        !pid.is_empty() && pid != me && Path::new("/proc").join(&pid).exists();
-                    if alive {
-                        return Err(SweepError::InUse {
-                            dir: dir.to_path_buf(),
-                            pid,
-                        });
+        let tmp = dir.join(format!("sweep.lock.{me}"));
+        std::fs::write(&tmp, &me).map_err(io_error(format!("writing {}", tmp.display())))?;
+        let holder = |path: &Path| -> Option<String> {
+            let pid = std::fs::read_to_string(path).ok()?.trim().to_string();
+            (!pid.is_empty() && pid != me && Path::new("/proc").join(&pid).exists()).then_some(pid)
+        };
+        let result = match std::fs::hard_link(&tmp, &path) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => match holder(&path) {
+                Some(pid) => Err(pid),
+                None => {
+                    // Stale: replace it, then see who holds it.
+                    std::fs::rename(&tmp, &path)
+                        .map_err(io_error(format!("replacing {}", path.display())))?;
+                    std::thread::sleep(Duration::from_millis(50));
+                    match holder(&path) {
+                        Some(pid) => Err(pid),
+                        None => Ok(()),
                     }
-                    let _ = std::fs::remove_file(&path);
                 }
-                Err(e) => return Err(io_error(format!("creating {}", path.display()))(e)),
-            }
+            },
+            Err(e) => return Err(io_error(format!("creating {}", path.display()))(e)),
+        };
+        let _ = std::fs::remove_file(&tmp);
+        match result {
+            Ok(()) => Ok(Lock(path)),
+            Err(pid) => Err(SweepError::InUse {
+                dir: dir.to_path_buf(),
+                pid,
+            }),
         }
-        Err(SweepError::InUse {
-            dir: dir.to_path_buf(),
-            pid: "?".into(),
-        })
     }
 }
 
@@ -256,6 +260,15 @@ pub fn run_sweep(
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
+                // Counted down however the worker ends (a panic outside a
+                // run included), so the display loop below always ends.
+                struct Done<'a>(&'a AtomicUsize);
+                impl Drop for Done<'_> {
+                    fn drop(&mut self) {
+                        self.0.fetch_sub(1, Ordering::SeqCst);
+                    }
+                }
+                let _done = Done(&working);
                 loop {
                     if stop.load(Ordering::SeqCst) {
                         break;
@@ -267,7 +280,6 @@ pub fn run_sweep(
                         monitor.message(&runs[i].name, &format!("warning: {e}"));
                     }
                 }
-                working.fetch_sub(1, Ordering::SeqCst);
             });
         }
         while working.load(Ordering::SeqCst) > 0 {
@@ -479,20 +491,21 @@ fn execute(
     }
 }
 
-/// Refuse to resume a run directory made with another configuration.
+/// Refuse to resume a run directory made with another configuration: the
+/// configuration of its newest intact checkpoint (what a resume continues)
+/// must differ from the plan in resumable keys only. Without a readable
+/// checkpoint `runner::resume` decides (and refuses unreadable ones).
 fn same_run(dir: &Path, planned: &Config) -> Result<(), RunError> {
-    let path: PathBuf = dir.join("config.toml");
-    let Ok(text) = std::fs::read_to_string(&path) else {
+    let Some(loaded) = checkpoint::newest_valid::<RunState>(dir) else {
         return Ok(());
     };
-    let Ok(old) = toml::from_str::<Config>(&text) else {
-        return Ok(());
-    };
-    runner::resumable_change(&old, planned).map_err(|e| RunError::NothingToResume {
-        dir: dir.to_path_buf(),
-        reason: format!(
-            "it holds a run made with another configuration ({e}); move it away to run the \
-             sweep's configuration"
-        ),
+    runner::resumable_change(&loaded.state.config, &planned.normalised()).map_err(|e| {
+        RunError::NothingToResume {
+            dir: dir.to_path_buf(),
+            reason: format!(
+                "it holds a run made with another configuration ({e}); move it away to run \
+                 the sweep's configuration"
+            ),
+        }
     })
 }
