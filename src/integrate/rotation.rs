@@ -14,11 +14,33 @@ use glam::{DQuat, DVec3};
 /// Orientation after free rotation over `dt`.
 #[inline]
 pub fn free_rotation(q: DQuat, l: DVec3, i_par: f64, i_perp: f64, dt: f64) -> DQuat {
-    let e = q * DVec3::Z;
+    free_rotation_with_axis(q, q * DVec3::Z, l, i_par, i_perp, dt)
+}
+
+/// [`free_rotation`] given the body axis `e = q z` (the particles keep it).
+#[inline]
+pub fn free_rotation_with_axis(
+    q: DQuat,
+    e: DVec3,
+    l: DVec3,
+    i_par: f64,
+    i_perp: f64,
+    dt: f64,
+) -> DQuat {
     let spin = l.dot(e) * (1.0 / i_par - 1.0 / i_perp);
     let precession = DQuat::from_scaled_axis(l * (dt / i_perp));
-    let body = DQuat::from_scaled_axis(DVec3::new(0.0, 0.0, spin * dt));
-    (precession * q * body).normalize()
+    (precession * q * spin_about_z(spin * dt)).normalize()
+}
+
+/// `DQuat::from_scaled_axis((0, 0, angle))` without its length and
+/// divisions: the same bits (`sqrt(angle^2) = |angle|` exactly).
+#[inline]
+fn spin_about_z(angle: f64) -> DQuat {
+    if angle == 0.0 {
+        return DQuat::IDENTITY;
+    }
+    let (s, c) = (angle.abs() * 0.5).sin_cos();
+    DQuat::from_xyzw(0.0, 0.0, s.copysign(angle), c)
 }
 
 #[cfg(test)]
@@ -27,6 +49,19 @@ mod tests {
     use crate::particles::omega_from;
 
     /// Small-step integration of dq/dt = w q / 2 converges to the exact map.
+    #[test]
+    fn spin_is_the_scaled_axis_quaternion() {
+        for angle in [0.0, 1e-12, -3e-7, 2e-3, -0.7, 1.3, -3.0] {
+            let a = spin_about_z(angle);
+            let b = DQuat::from_scaled_axis(DVec3::new(0.0, 0.0, angle));
+            assert_eq!(
+                a.to_array().map(f64::to_bits),
+                b.to_array().map(f64::to_bits),
+                "{angle}"
+            );
+        }
+    }
+
     #[test]
     fn agrees_with_fine_explicit_integration() {
         let (ip, it) = (0.15, 0.4);
