@@ -8,25 +8,22 @@ use rayon::prelude::*;
 
 const MIN_LEN: usize = 512;
 
-/// `v += F/m h`, `L += T h`, then refresh `w`.
+/// The first half kick: `v += F/m h`, `L += T h`. The angular velocity
+/// `w` is left stale: the drift that always follows recomputes it from the
+/// new `L` and the rotated axis, and nothing reads it in between.
 pub fn kick(p: &mut Particles, h: f64) {
     (
         p.vel.par_iter_mut(),
         p.ang_mom.par_iter_mut(),
-        p.omega.par_iter_mut(),
         p.force.par_iter(),
         p.torque.par_iter(),
         p.mass.par_iter(),
-        p.axis.par_iter(),
-        p.inertia_par.par_iter(),
-        p.inertia_perp.par_iter(),
     )
         .into_par_iter()
         .with_min_len(MIN_LEN)
-        .for_each(|(v, l, w, f, t, m, e, ip, it)| {
+        .for_each(|(v, l, f, t, m)| {
             *v += *f * (h / m);
             *l += *t * h;
-            *w = omega_from(*l, *e, *ip, *it);
         });
 }
 
