@@ -170,6 +170,12 @@ impl NeighbourList {
                     });
                     out[start..].sort_unstable_by_key(|p| p.j);
                 }
+                // A doubling of the buffer is given back (rarely: the
+                // pair count per chunk hardly changes), so the buffers
+                // hold about one list, not two.
+                if out.capacity() > out.len() + out.len() / 4 + 64 {
+                    out.shrink_to(out.len() + out.len() / 8 + 64);
+                }
             });
         let total: usize = self.chunk_pairs.iter().map(Vec::len).sum();
         let mut new = std::mem::take(&mut self.scratch);
