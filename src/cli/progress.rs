@@ -48,7 +48,8 @@ fn status(p: &Progress) -> String {
     )
 }
 
-fn hms(s: f64) -> String {
+/// Seconds as `h:mm:ss` (`?` when unknown).
+pub fn hms(s: f64) -> String {
     if !s.is_finite() {
         return "?".into();
     }

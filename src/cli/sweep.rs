@@ -1,6 +1,7 @@
 //! `rodflow sweep`, `rodflow fit`, `rodflow plot`: the grid of runs, its
 //! progress display and its error messages.
 
+use super::progress::hms;
 use crate::analysis::{fit_sweep, FitOptions};
 use crate::config::overrides::locate_path;
 use crate::error::ConfigError;
@@ -21,14 +22,6 @@ struct SweepTerminal {
     /// Warnings already shown: the same advice for every run of a grid is
     /// printed once (each run's log.txt has all of them).
     shown: Mutex<std::collections::HashSet<String>>,
-}
-
-fn hms(s: f64) -> String {
-    if !s.is_finite() {
-        return "?".into();
-    }
-    let s = s.round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
 }
 
 fn line(o: &Overview) -> String {

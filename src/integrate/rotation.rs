@@ -11,22 +11,10 @@
 
 use glam::{DQuat, DVec3};
 
-/// Orientation after free rotation over `dt`.
+/// Orientation after free rotation over `dt`, given the body axis
+/// `e = q z` (which the particles keep).
 #[inline]
-pub fn free_rotation(q: DQuat, l: DVec3, i_par: f64, i_perp: f64, dt: f64) -> DQuat {
-    free_rotation_with_axis(q, q * DVec3::Z, l, i_par, i_perp, dt)
-}
-
-/// [`free_rotation`] given the body axis `e = q z` (the particles keep it).
-#[inline]
-pub fn free_rotation_with_axis(
-    q: DQuat,
-    e: DVec3,
-    l: DVec3,
-    i_par: f64,
-    i_perp: f64,
-    dt: f64,
-) -> DQuat {
+pub fn free_rotation(q: DQuat, e: DVec3, l: DVec3, i_par: f64, i_perp: f64, dt: f64) -> DQuat {
     let spin = l.dot(e) * (1.0 / i_par - 1.0 / i_perp);
     let precession = DQuat::from_scaled_axis(l * (dt / i_perp));
     (precession * q * spin_about_z(spin * dt)).normalize()
@@ -48,7 +36,6 @@ mod tests {
     use super::*;
     use crate::particles::omega_from;
 
-    /// Small-step integration of dq/dt = w q / 2 converges to the exact map.
     #[test]
     fn spin_is_the_scaled_axis_quaternion() {
         for angle in [0.0, 1e-12, -3e-7, 2e-3, -0.7, 1.3, -3.0] {
@@ -62,12 +49,13 @@ mod tests {
         }
     }
 
+    /// Small-step integration of dq/dt = w q / 2 converges to the exact map.
     #[test]
     fn agrees_with_fine_explicit_integration() {
         let (ip, it) = (0.15, 0.4);
         let l = DVec3::new(0.3, -0.2, 0.5);
         let q0 = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
-        let exact = free_rotation(q0, l, ip, it, 1.0);
+        let exact = free_rotation(q0, q0 * DVec3::Z, l, ip, it, 1.0);
         let mut q = q0;
         let n = 200_000;
         let h = 1.0 / n as f64;

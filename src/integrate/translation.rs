@@ -1,6 +1,6 @@
 //! The kick and drift stages of the velocity Verlet step, for all particles.
 
-use super::rotation::free_rotation_with_axis;
+use super::rotation::free_rotation;
 use crate::domain::LeesEdwardsBox;
 use crate::particles::{omega_from, Particles};
 use glam::DVec3;
@@ -62,7 +62,7 @@ pub fn drift(
             *x += *v * dt;
             let e_old = *e;
             // `e` is `q z` of the last drift (or of the start).
-            *q = free_rotation_with_axis(*q, e_old, *l, *ip, *it, dt);
+            *q = free_rotation(*q, e_old, *l, *ip, *it, dt);
             *e = *q * DVec3::Z;
             *w = omega_from(*l, *e, *ip, *it);
             domain.wrap(x, v);

@@ -121,15 +121,21 @@ impl Data {
 
     /// A distribution file of a run: its header and numeric rows.
     fn table(&self, run: &Run, file: &str) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
+        let (header, records) = self.records(run, file)?;
+        let rows = records
+            .iter()
+            .map(|rec| rec.iter().map(|s| s.parse().unwrap_or(f64::NAN)).collect())
+            .collect();
+        Some((header, rows))
+    }
+
+    /// A file of a run as its header and text records (none: `None`).
+    fn records(&self, run: &Run, file: &str) -> Option<(Vec<String>, Vec<csv::StringRecord>)> {
         let path = self.dir.join("runs").join(&run.name).join(file);
         let mut r = csv::Reader::from_path(path).ok()?;
         let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
-        let rows: Vec<Vec<f64>> = r
-            .records()
-            .filter_map(Result::ok)
-            .map(|rec| rec.iter().map(|s| s.parse().unwrap_or(f64::NAN)).collect())
-            .collect();
-        (!rows.is_empty()).then_some((header, rows))
+        let records: Vec<csv::StringRecord> = r.records().filter_map(Result::ok).collect();
+        (!records.is_empty()).then_some((header, records))
     }
 
     fn column(&self, run: &Run, file: &str, x: &str, y: &str) -> Vec<(f64, f64)> {
@@ -567,39 +573,46 @@ type Cells = Vec<(Vec<(f64, f64)>, f64)>;
 
 /// The surface map of a run drawn on the grain's profile: per (part,
 /// band) the area-weighted mean over the azimuth sectors of `column`.
-fn surface_cells(d: &Data, run: &Run, column: &str) -> Cells {
-    let Some((h, rows)) = d.table(run, "surface_map.csv") else {
-        return Vec::new();
+fn surface_cells(d: &Data, run: &Run, columns: &[&str]) -> Vec<Cells> {
+    let Some((h, records)) = d.records(run, "surface_map.csv") else {
+        return vec![Vec::new(); columns.len()];
     };
-    // The `part` column is text: read the file again for it.
-    let path = d.dir.join("runs").join(&run.name).join("surface_map.csv");
-    let Ok(mut reader) = csv::Reader::from_path(path) else {
-        return Vec::new();
-    };
-    let parts: Vec<String> = reader
-        .records()
-        .filter_map(Result::ok)
-        .map(|r| r.get(1).unwrap_or("").to_string())
-        .collect();
     let col = |name: &str| h.iter().position(|c| c == name);
-    let (Some(band), Some(lo), Some(hi), Some(area), Some(value)) = (
+    let (Some(part), Some(band), Some(lo), Some(hi), Some(area)) = (
+        col("part"),
         col("band"),
         col("range_min"),
         col("range_max"),
         col("area"),
-        col(column),
     ) else {
-        return Vec::new();
+        return vec![Vec::new(); columns.len()];
     };
-    let mut acc: BTreeMap<(String, i64), (f64, f64, f64, f64)> = BTreeMap::new();
-    for (r, part) in rows.iter().zip(&parts) {
-        let e = acc
-            .entry((part.clone(), r[band] as i64))
-            .or_insert((r[lo], r[hi], 0.0, 0.0));
-        e.2 += r[value] * r[area];
-        e.3 += r[area];
-    }
-    let (rad, half) = (0.5, 0.5 * (run.alpha - 1.0));
+    let num = |r: &csv::StringRecord, k: usize| -> f64 {
+        r.get(k).and_then(|s| s.parse().ok()).unwrap_or(f64::NAN)
+    };
+    columns
+        .iter()
+        .map(|c| match col(c) {
+            Some(value) => {
+                let mut acc: BTreeMap<(String, i64), (f64, f64, f64, f64)> = BTreeMap::new();
+                for r in &records {
+                    let e = acc
+                        .entry((r.get(part).unwrap_or("").to_string(), num(r, band) as i64))
+                        .or_insert((num(r, lo), num(r, hi), 0.0, 0.0));
+                    e.2 += num(r, value) * num(r, area);
+                    e.3 += num(r, area);
+                }
+                profile_cells(run.alpha, acc)
+            }
+            None => Vec::new(),
+        })
+        .collect()
+}
+
+/// Cells of the grain's profile from per-(part, band) `(range_min,
+/// range_max, sum of value * area, area)`.
+fn profile_cells(alpha: f64, acc: BTreeMap<(String, i64), (f64, f64, f64, f64)>) -> Cells {
+    let (rad, half) = (0.5, 0.5 * (alpha - 1.0));
     let inner = 0.6 * rad;
     let mut cells = Vec::new();
     for ((part, _), (lo, hi, sum, a)) in acc {
@@ -655,17 +668,12 @@ fn fig9(d: &Data, alpha: f64) -> Vec<Panel> {
     ];
     let chosen = spread(&mups, 4);
     // maps[mu_p][column]: the cells of one surface map.
+    let names: Vec<&str> = columns.iter().map(|(c, _)| *c).collect();
     let maps: Vec<Vec<Cells>> = chosen
         .iter()
-        .map(|&m| {
-            columns
-                .iter()
-                .map(|(c, _)| {
-                    d.find(alpha, m, i0)
-                        .map(|r| surface_cells(d, r, c))
-                        .unwrap_or_default()
-                })
-                .collect()
+        .map(|&m| match d.find(alpha, m, i0) {
+            Some(r) => surface_cells(d, r, &names),
+            None => vec![Vec::new(); names.len()],
         })
         .collect();
     let mut panels = Vec::new();

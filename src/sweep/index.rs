@@ -36,8 +36,7 @@ fn parameter_columns(runs: &[PlannedRun]) -> Vec<String> {
     cols
 }
 
-fn config_value(run: &PlannedRun, key: &str) -> String {
-    let table = toml::Table::try_from(&run.config).expect("config serialises");
+fn config_value(table: &toml::Table, key: &str) -> String {
     let (section, name) = key.split_once('.').unwrap_or((key, ""));
     match table.get(section).and_then(|s| s.get(name)) {
         Some(toml::Value::String(s)) => s.clone(),
@@ -74,7 +73,8 @@ pub fn write(
     w.write_record(&header)?;
     for (run, (status, error)) in runs.iter().zip(statuses) {
         let mut rec: Vec<String> = vec![run.name.clone(), status.as_str().into()];
-        rec.extend(params.iter().map(|k| config_value(run, k)));
+        let table = toml::Table::try_from(&run.config).expect("config serialises");
+        rec.extend(params.iter().map(|k| config_value(&table, k)));
         let summary: Option<serde_json::Value> = (*status == Status::Done)
             .then(|| std::fs::read_to_string(dir.join("runs").join(&run.name).join("summary.json")))
             .and_then(Result::ok)
