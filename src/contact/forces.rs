@@ -1,7 +1,10 @@
 //! The force kernel: every listed pair is evaluated once (in parallel over
 //! fixed chunks of the pair list), then every particle gathers its pairs in
 //! a fixed order. No atomics and no thread-dependent summation order, so
-//! results are bit-identical for any number of threads.
+//! results are bit-identical for any number of threads. On one thread the
+//! pairs add their forces to their particles as they are evaluated, in
+//! list order, which is the gather's order: the same sums without the
+//! second pass over the pairs.
 
 use super::law::{ContactInput, ContactLaw};
 use super::pair::{Pair, SLIDING, TOUCHING};
@@ -100,8 +103,23 @@ pub fn compute_forces<L: ContactLaw>(
                 omega: predicted_omega(particles, i, h),
             }
         });
+    if rayon::current_num_threads() == 1 {
+        let sums = scatter_serial(
+            law,
+            particles,
+            &mut list.pairs,
+            &scratch.predicted,
+            domain,
+            dt,
+            partial,
+        );
+        if kick != 0.0 {
+            kick_after_forces(particles, kick);
+        }
+        return sums;
+    }
     {
-        let p = &*particles;
+        let p = PairView::of(particles);
         let predicted = &scratch.predicted;
         list.pairs
             .par_chunks_mut(PAIR_CHUNK)
@@ -110,15 +128,12 @@ pub fn compute_forces<L: ContactLaw>(
                 // Sums in a local (registers, no shared cache lines), stored once.
                 let mut local = ContactSums::default();
                 for pair in pairs {
-                    evaluate_pair(law, p, predicted, domain, dt, pair, &mut local);
+                    evaluate_pair(law, &p, predicted, domain, dt, pair, &mut local);
                 }
                 *sums = local;
             });
     }
-    let mut total = ContactSums::default();
-    for s in partial.iter() {
-        total.add(s);
-    }
+    let total = sum_chunks(partial);
 
     let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
     let p = &mut *particles;
@@ -167,6 +182,94 @@ pub fn compute_forces<L: ContactLaw>(
     total
 }
 
+/// The chunk sums added in chunk order (the same order for any threads).
+fn sum_chunks(partial: &[ContactSums]) -> ContactSums {
+    let mut total = ContactSums::default();
+    for s in partial {
+        total.add(s);
+    }
+    total
+}
+
+/// One thread: each touching pair adds its force and torques to its two
+/// particles as soon as it is evaluated. The pairs are visited in list
+/// order, so every particle receives its contributions in the order of its
+/// adjacency list, from zero: the same sums, bit for bit, as the gather of
+/// the parallel path, without its second pass over the pairs.
+fn scatter_serial<L: ContactLaw>(
+    law: &L,
+    particles: &mut Particles,
+    pairs: &mut [Pair],
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    partial: &mut [ContactSums],
+) -> ContactSums {
+    let view = PairView {
+        pos: &particles.pos,
+        vel: &particles.vel,
+        omega: &particles.omega,
+        axis: &particles.axis,
+        radius: &particles.radius,
+        half_length: &particles.half_length,
+        mass: &particles.mass,
+    };
+    let (force, torque) = (&mut particles.force, &mut particles.torque);
+    force.fill(DVec3::ZERO);
+    torque.fill(DVec3::ZERO);
+    for (chunk, sums) in pairs.chunks_mut(PAIR_CHUNK).zip(partial.iter_mut()) {
+        let mut local = ContactSums::default();
+        for pair in chunk {
+            evaluate_pair(law, &view, predicted, domain, dt, pair, &mut local);
+            if pair.touching() {
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                force[i] += pair.force;
+                torque[i] += pair.arm_i.cross(pair.force);
+                force[j] -= pair.force;
+                torque[j] -= pair.arm_j.cross(pair.force);
+            }
+        }
+        *sums = local;
+    }
+    sum_chunks(partial)
+}
+
+/// The second half kick with the forces just evaluated (the arithmetic of
+/// the gather pass of [`compute_forces`]).
+fn kick_after_forces(p: &mut Particles, kick: f64) {
+    for k in 0..p.len() {
+        let (fs, ts) = (p.force[k], p.torque[k]);
+        p.vel[k] += fs * (kick / p.mass[k]);
+        p.ang_mom[k] += ts * kick;
+        p.omega[k] = omega_from(p.ang_mom[k], p.axis[k], p.inertia_par[k], p.inertia_perp[k]);
+    }
+}
+
+/// The particle arrays the pair loop reads.
+struct PairView<'a> {
+    pos: &'a [DVec3],
+    vel: &'a [DVec3],
+    omega: &'a [DVec3],
+    axis: &'a [DVec3],
+    radius: &'a [f64],
+    half_length: &'a [f64],
+    mass: &'a [f64],
+}
+
+impl<'a> PairView<'a> {
+    fn of(p: &'a Particles) -> Self {
+        Self {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            axis: &p.axis,
+            radius: &p.radius,
+            half_length: &p.half_length,
+            mass: &p.mass,
+        }
+    }
+}
+
 /// Velocity at the time of the force evaluation, `v(t + dt/2) + F(t) dt / 2m`:
 /// removes the half-step lag of the velocity-dependent forces.
 #[inline]
@@ -188,7 +291,7 @@ fn predicted_omega(p: &Particles, i: usize, h: f64) -> DVec3 {
 #[inline]
 fn evaluate_pair<L: ContactLaw>(
     law: &L,
-    p: &Particles,
+    p: &PairView,
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
     dt: f64,
