@@ -127,9 +127,7 @@ pub fn compute_forces<L: ContactLaw>(
             .for_each(|(pairs, sums)| {
                 // Sums in a local (registers, no shared cache lines), stored once.
                 let mut local = ContactSums::default();
-                for pair in pairs {
-                    evaluate_pair(law, &p, predicted, domain, dt, pair, &mut local);
-                }
+                evaluate_pairs(law, &p, predicted, domain, dt, pairs, &mut local, |_| {});
                 *sums = local;
             });
     }
@@ -145,16 +143,16 @@ pub fn compute_forces<L: ContactLaw>(
             p.omega.par_iter_mut(),
         ),
         (
-            p.mass.par_iter(),
+            p.inv_mass.par_iter(),
             p.axis.par_iter(),
-            p.inertia_par.par_iter(),
-            p.inertia_perp.par_iter(),
+            p.inv_inertia_perp.par_iter(),
+            p.inv_inertia_diff.par_iter(),
         ),
     )
         .into_par_iter()
         .enumerate()
         .with_min_len(256)
-        .for_each(|(k, ((f, t), (v, l, w), (m, e, ip, it)))| {
+        .for_each(|(k, ((f, t), (v, l, w), (inv_m, e, inv_perp, inv_diff)))| {
             let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
             for &entry in &adj[start[k] as usize..start[k + 1] as usize] {
                 let pair = &pairs[(entry >> 1) as usize];
@@ -174,9 +172,9 @@ pub fn compute_forces<L: ContactLaw>(
             // The second half kick of velocity Verlet, fused into this pass
             // (the same arithmetic as `integrate::kick`).
             if kick != 0.0 {
-                *v += fs * (kick / m);
+                *v += fs * (kick * inv_m);
                 *l += ts * kick;
-                *w = omega_from(*l, *e, *ip, *it);
+                *w = omega_from(*l, *e, *inv_perp, *inv_diff);
             }
         });
     total
@@ -219,16 +217,22 @@ fn scatter_serial<L: ContactLaw>(
     torque.fill(DVec3::ZERO);
     for (chunk, sums) in pairs.chunks_mut(PAIR_CHUNK).zip(partial.iter_mut()) {
         let mut local = ContactSums::default();
-        for pair in chunk {
-            evaluate_pair(law, &view, predicted, domain, dt, pair, &mut local);
-            if pair.touching() {
+        evaluate_pairs(
+            law,
+            &view,
+            predicted,
+            domain,
+            dt,
+            chunk,
+            &mut local,
+            |pair| {
                 let (i, j) = (pair.i as usize, pair.j as usize);
                 force[i] += pair.force;
                 torque[i] += pair.arm_i.cross(pair.force);
                 force[j] -= pair.force;
                 torque[j] -= pair.arm_j.cross(pair.force);
-            }
-        }
+            },
+        );
         *sums = local;
     }
     sum_chunks(partial)
@@ -239,9 +243,14 @@ fn scatter_serial<L: ContactLaw>(
 fn kick_after_forces(p: &mut Particles, kick: f64) {
     for k in 0..p.len() {
         let (fs, ts) = (p.force[k], p.torque[k]);
-        p.vel[k] += fs * (kick / p.mass[k]);
+        p.vel[k] += fs * (kick * p.inv_mass[k]);
         p.ang_mom[k] += ts * kick;
-        p.omega[k] = omega_from(p.ang_mom[k], p.axis[k], p.inertia_par[k], p.inertia_perp[k]);
+        p.omega[k] = omega_from(
+            p.ang_mom[k],
+            p.axis[k],
+            p.inv_inertia_perp[k],
+            p.inv_inertia_diff[k],
+        );
     }
 }
 
@@ -274,7 +283,7 @@ impl<'a> PairView<'a> {
 /// removes the half-step lag of the velocity-dependent forces.
 #[inline]
 fn predicted_velocity(p: &Particles, i: usize, h: f64) -> DVec3 {
-    p.vel[i] + p.force[i] * (h / p.mass[i])
+    p.vel[i] + p.force[i] * (h * p.inv_mass[i])
 }
 
 /// Angular velocity predicted like [`predicted_velocity`], from `L + T dt/2`.
@@ -283,21 +292,72 @@ fn predicted_omega(p: &Particles, i: usize, h: f64) -> DVec3 {
     omega_from(
         p.ang_mom[i] + p.torque[i] * h,
         p.axis[i],
-        p.inertia_par[i],
-        p.inertia_perp[i],
+        p.inv_inertia_perp[i],
+        p.inv_inertia_diff[i],
     )
 }
 
+/// Pairs per batch of [`evaluate_pairs`].
+const BATCH: usize = 32;
+
+/// A touching pair between the two phases of [`evaluate_pairs`].
+#[derive(Clone, Copy)]
+struct Touching {
+    /// Position of the pair in its batch.
+    at: usize,
+    dr: DVec3,
+    arm_i: DVec3,
+    arm_j: DVec3,
+    input: ContactInput,
+    relative_overlap: f64,
+}
+
+/// Evaluate `pairs` in order, calling `touched(pair)` after each touching
+/// one. Two phases per batch of [`BATCH`] pairs: the geometry of every
+/// pair (distance, normal, lever arms, relative velocities), then the
+/// contact law of the touching ones. Each phase is a short loop whose
+/// iterations are independent, so the processor overlaps several pairs
+/// (one long loop body, with its chain of square roots and divisions,
+/// kept it waiting). The same operations in the same order per pair, and
+/// the sums in pair order: the results do not depend on the batching.
 #[inline]
-fn evaluate_pair<L: ContactLaw>(
+fn evaluate_pairs<L: ContactLaw>(
     law: &L,
     p: &PairView,
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
     dt: f64,
-    pair: &mut Pair,
+    pairs: &mut [Pair],
     sums: &mut ContactSums,
+    mut touched: impl FnMut(&Pair),
 ) {
+    let mut touching = [const { None::<Touching> }; BATCH];
+    for batch in pairs.chunks_mut(BATCH) {
+        let mut n = 0;
+        for (at, pair) in batch.iter_mut().enumerate() {
+            if let Some(t) = geometry(p, predicted, domain, at, pair) {
+                touching[n] = Some(t);
+                n += 1;
+            }
+        }
+        for t in touching[..n].iter().flatten() {
+            let pair = &mut batch[t.at];
+            apply_law(law, dt, t, pair, sums);
+            touched(pair);
+        }
+    }
+}
+
+/// Phase 1 of [`evaluate_pairs`]: `None` (and the record cleared) when the
+/// pair is apart.
+#[inline(always)]
+fn geometry(
+    p: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    at: usize,
+    pair: &mut Pair,
+) -> Option<Touching> {
     let (i, j) = (pair.i as usize, pair.j as usize);
     let (dr, ny) = domain.minimum_image(p.pos[i] - p.pos[j]);
     let (ei, ej) = (p.axis[i], p.axis[j]);
@@ -315,7 +375,7 @@ fn evaluate_pair<L: ContactLaw>(
             pair.spring = DVec3::ZERO;
             pair.force = DVec3::ZERO;
         }
-        return;
+        return None;
     }
     let dist = d2.sqrt();
     let normal = if dist > 1e-12 * reach {
@@ -339,23 +399,41 @@ fn evaluate_pair<L: ContactLaw>(
     let step_vi = p.vel[i] + p.omega[i].cross(arm_i);
     let step_vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
     let (mi, mj) = (p.mass[i], p.mass[j]);
-    let input = ContactInput {
-        overlap,
-        normal,
-        velocity: vi - vj,
-        step_velocity: step_vi - step_vj,
-        reduced_mass: mi * mj / (mi + mj),
-        new_contact: !pair.touching(),
-        prepaid: pair.prepaid,
-    };
-    let out = law.evaluate(&input, &mut pair.spring, dt);
+    Some(Touching {
+        at,
+        dr,
+        arm_i,
+        arm_j,
+        input: ContactInput {
+            overlap,
+            normal,
+            velocity: vi - vj,
+            step_velocity: step_vi - step_vj,
+            reduced_mass: mi * mj / (mi + mj),
+            new_contact: !pair.touching(),
+            prepaid: pair.prepaid,
+        },
+        relative_overlap: overlap / (2.0 * ri.min(rj)),
+    })
+}
+
+/// Phase 2 of [`evaluate_pairs`]: the contact law, the record and the sums.
+#[inline(always)]
+fn apply_law<L: ContactLaw>(
+    law: &L,
+    dt: f64,
+    t: &Touching,
+    pair: &mut Pair,
+    sums: &mut ContactSums,
+) {
+    let out = law.evaluate(&t.input, &mut pair.spring, dt);
     pair.force = out.force;
     pair.prepaid = out.prepay_next;
     pair.power = (out.collisional_power + out.sliding_power) as f32;
-    pair.arm_i = arm_i;
-    pair.arm_j = arm_j;
+    pair.arm_i = t.arm_i;
+    pair.arm_j = t.arm_j;
     pair.flags = TOUCHING | if out.sliding { SLIDING } else { 0 };
-    let (l, f) = (dr.to_array(), out.force.to_array());
+    let (l, f) = (t.dr.to_array(), out.force.to_array());
     for a in 0..3 {
         for b in 0..3 {
             sums.virial[a][b] += l[a] * f[b];
@@ -366,9 +444,8 @@ fn evaluate_pair<L: ContactLaw>(
     sums.elastic_energy += out.elastic_energy;
     sums.contacts += 1;
     sums.sliding += out.sliding as u64;
-    let relative = overlap / (2.0 * ri.min(rj));
-    if relative > sums.max_overlap {
-        sums.max_overlap = relative;
+    if t.relative_overlap > sums.max_overlap {
+        sums.max_overlap = t.relative_overlap;
         sums.max_overlap_key = pair.key;
     }
 }

@@ -12,23 +12,79 @@
 use glam::{DQuat, DVec3};
 
 /// Orientation after free rotation over `dt`, given the body axis
-/// `e = q z` (which the particles keep).
+/// `e = q z` (which the particles keep), `inv_perp = 1/I_perp` and
+/// `inv_diff = 1/I_par - 1/I_perp`.
 #[inline]
-pub fn free_rotation(q: DQuat, e: DVec3, l: DVec3, i_par: f64, i_perp: f64, dt: f64) -> DQuat {
-    let spin = l.dot(e) * (1.0 / i_par - 1.0 / i_perp);
-    let precession = DQuat::from_scaled_axis(l * (dt / i_perp));
-    (precession * q * spin_about_z(spin * dt)).normalize()
+pub fn free_rotation(q: DQuat, e: DVec3, l: DVec3, inv_perp: f64, inv_diff: f64, dt: f64) -> DQuat {
+    let spin = l.dot(e) * inv_diff;
+    let precession = rotation_by(l * (dt * inv_perp));
+    renormalise(precession * q * spin_about_z(spin * dt))
 }
 
-/// `DQuat::from_scaled_axis((0, 0, angle))` without its length and
-/// divisions: the same bits (`sqrt(angle^2) = |angle|` exactly).
+/// Back onto the unit sphere. A product of unit quaternions is off by a few
+/// rounding errors, `|q|^2 = 1 + eps`; one Newton step for `1/sqrt(|q|^2)`,
+/// `q (3 - |q|^2) / 2`, leaves `O(eps^2)`, i.e. exactly unit to rounding,
+/// without the square root and the division of `normalize` (which sat on
+/// the dependency chain of every particle's drift).
+#[inline]
+fn renormalise(q: DQuat) -> DQuat {
+    let n2 = q.length_squared();
+    if (n2 - 1.0).abs() < 1e-8 {
+        q * (1.5 - 0.5 * n2)
+    } else {
+        q.normalize()
+    }
+}
+
+/// The unit quaternion of the rotation by the vector `v` (angle `|v|`
+/// about `v / |v|`): `DQuat::from_scaled_axis(v)` with one division.
+#[inline]
+fn rotation_by(v: DVec3) -> DQuat {
+    let angle2 = v.length_squared();
+    if angle2 == 0.0 {
+        return DQuat::IDENTITY;
+    }
+    let angle = angle2.sqrt();
+    let (s, c) = half_angle_sin_cos(angle);
+    let k = s / angle;
+    DQuat::from_xyzw(v.x * k, v.y * k, v.z * k, c)
+}
+
+/// The rotation by `angle` about the body axis `z`.
 #[inline]
 fn spin_about_z(angle: f64) -> DQuat {
     if angle == 0.0 {
         return DQuat::IDENTITY;
     }
-    let (s, c) = (angle.abs() * 0.5).sin_cos();
+    let (s, c) = half_angle_sin_cos(angle.abs());
     DQuat::from_xyzw(0.0, 0.0, s.copysign(angle), c)
+}
+
+/// `(sin(a/2), cos(a/2))` for `a >= 0`. A step turns a grain by much less
+/// than 0.1 rad, where the Taylor polynomials to degree 9 in `a/2` are
+/// exact to rounding (the first omitted term is below `1e-19` relative);
+/// they save the library call of `sin_cos` in the drift of every particle.
+#[inline]
+fn half_angle_sin_cos(a: f64) -> (f64, f64) {
+    if a >= 0.1 {
+        return (0.5 * a).sin_cos();
+    }
+    // Nested Horner form; the constant reciprocals fold at compile time.
+    let h = 0.5 * a;
+    let h2 = h * h;
+    let s = h
+        * (1.0
+            - h2 * (1.0 / 6.0)
+                * (1.0
+                    - h2 * (1.0 / 20.0) * (1.0 - h2 * (1.0 / 42.0) * (1.0 - h2 * (1.0 / 72.0)))));
+    let c = 1.0
+        - h2 * 0.5
+            * (1.0
+                - h2 * (1.0 / 12.0)
+                    * (1.0
+                        - h2 * (1.0 / 30.0)
+                            * (1.0 - h2 * (1.0 / 56.0) * (1.0 - h2 * (1.0 / 90.0)))));
+    (s, c)
 }
 
 #[cfg(test)]
@@ -37,15 +93,59 @@ mod tests {
     use crate::particles::omega_from;
 
     #[test]
-    fn spin_is_the_scaled_axis_quaternion() {
+    fn renormalised_quaternions_are_unit_to_rounding() {
+        let q = DQuat::from_xyzw(0.1, -0.7, 0.3, 0.5).normalize();
+        for eps in [0.0, 1e-16, -3e-16, 2e-12, -5e-9, 1e-3] {
+            let r = renormalise(q * (1.0 + eps));
+            assert!(
+                (r.length_squared() - 1.0).abs() < 4.0 * f64::EPSILON,
+                "{eps}"
+            );
+            assert!((r - q).length() < 4.0 * f64::EPSILON, "{eps}");
+        }
+    }
+
+    /// Many steps of free rotation stay unit and keep `L.e` and the energy.
+    #[test]
+    fn long_free_rotation_stays_unit() {
+        let (ip, it) = (0.15, 0.4);
+        let (inv_perp, inv_diff) = (1.0 / it, 1.0 / ip - 1.0 / it);
+        let l = DVec3::new(0.3, -0.2, 0.5);
+        let mut q = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
+        let e0 = q * DVec3::Z;
+        let energy = |e: DVec3| 0.5 * l.dot(omega_from(l, e, inv_perp, inv_diff));
+        for _ in 0..1_000_000 {
+            q = free_rotation(q, q * DVec3::Z, l, inv_perp, inv_diff, 1e-3);
+        }
+        let e = q * DVec3::Z;
+        assert!((q.length() - 1.0).abs() < 1e-14);
+        assert!((l.dot(e) - l.dot(e0)).abs() < 1e-11);
+        assert!((energy(e) - energy(e0)).abs() < 1e-11);
+    }
+
+    #[test]
+    fn half_angle_polynomials_match_the_library() {
+        for k in 0..=2000 {
+            let a = 0.1 * k as f64 / 2000.0;
+            let (s, c) = half_angle_sin_cos(a);
+            let (s0, c0) = (0.5 * a).sin_cos();
+            assert!(
+                (s - s0).abs() <= 2.0 * f64::EPSILON * s0,
+                "sin at {a}: {s} {s0}"
+            );
+            assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos at {a}: {c} {c0}");
+        }
+    }
+
+    #[test]
+    fn rotations_are_the_scaled_axis_quaternions() {
         for angle in [0.0, 1e-12, -3e-7, 2e-3, -0.7, 1.3, -3.0] {
             let a = spin_about_z(angle);
             let b = DQuat::from_scaled_axis(DVec3::new(0.0, 0.0, angle));
-            assert_eq!(
-                a.to_array().map(f64::to_bits),
-                b.to_array().map(f64::to_bits),
-                "{angle}"
-            );
+            assert!((a - b).length() < 4e-16, "{angle}: {a} {b}");
+            let v = DVec3::new(0.3, -1.1, 0.6) * angle;
+            let (a, b) = (rotation_by(v), DQuat::from_scaled_axis(v));
+            assert!((a - b).length() < 4e-16, "{angle}: {a} {b}");
         }
     }
 
@@ -55,16 +155,16 @@ mod tests {
         let (ip, it) = (0.15, 0.4);
         let l = DVec3::new(0.3, -0.2, 0.5);
         let q0 = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
-        let exact = free_rotation(q0, q0 * DVec3::Z, l, ip, it, 1.0);
+        let exact = free_rotation(q0, q0 * DVec3::Z, l, 1.0 / it, 1.0 / ip - 1.0 / it, 1.0);
         let mut q = q0;
         let n = 200_000;
         let h = 1.0 / n as f64;
         for _ in 0..n {
-            let w = omega_from(l, q * DVec3::Z, ip, it);
+            let w = omega_from(l, q * DVec3::Z, 1.0 / it, 1.0 / ip - 1.0 / it);
             // Midpoint rule on the quaternion ODE.
             let wq = DQuat::from_xyzw(w.x, w.y, w.z, 0.0) * q;
             let qm = (q + wq * (0.25 * h)).normalize();
-            let wm = omega_from(l, qm * DVec3::Z, ip, it);
+            let wm = omega_from(l, qm * DVec3::Z, 1.0 / it, 1.0 / ip - 1.0 / it);
             q = (q + DQuat::from_xyzw(wm.x, wm.y, wm.z, 0.0) * qm * (0.5 * h)).normalize();
         }
         let d = (q.dot(exact)).abs();

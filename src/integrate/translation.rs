@@ -17,12 +17,12 @@ pub fn kick(p: &mut Particles, h: f64) {
         p.ang_mom.par_iter_mut(),
         p.force.par_iter(),
         p.torque.par_iter(),
-        p.mass.par_iter(),
+        p.inv_mass.par_iter(),
     )
         .into_par_iter()
         .with_min_len(MIN_LEN)
-        .for_each(|(v, l, f, t, m)| {
-            *v += *f * (h / m);
+        .for_each(|(v, l, f, t, inv_m)| {
+            *v += *f * (h * inv_m);
             *l += *t * h;
         });
 }
@@ -49,22 +49,22 @@ pub fn drift(
         p.axis.par_iter_mut(),
         p.omega.par_iter_mut(),
         p.ang_mom.par_iter(),
-        p.inertia_par.par_iter(),
-        p.inertia_perp.par_iter(),
+        p.inv_inertia_perp.par_iter(),
+        p.inv_inertia_diff.par_iter(),
         p.half_length.par_iter(),
     )
         .into_par_iter()
         .with_min_len(MIN_LEN)
         .enumerate()
-        .map(|(k, (x, v, u, q, e, w, l, ip, it, h))| {
+        .map(|(k, (x, v, u, q, e, w, l, inv_perp, inv_diff, h))| {
             let du = (*v - domain.streaming_velocity(*x)) * dt;
             *u += du;
             *x += *v * dt;
             let e_old = *e;
             // `e` is `q z` of the last drift (or of the start).
-            *q = free_rotation(*q, e_old, *l, *ip, *it, dt);
+            *q = free_rotation(*q, e_old, *l, *inv_perp, *inv_diff, dt);
             *e = *q * DVec3::Z;
-            *w = omega_from(*l, *e, *ip, *it);
+            *w = omega_from(*l, *e, *inv_perp, *inv_diff);
             domain.wrap(x, v);
             let moved = du.length() + h * (*e - e_old).length();
             (

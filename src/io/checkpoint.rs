@@ -28,7 +28,8 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// `Simulation`, `Pair`, observers, config) changes, so that an old
 /// checkpoint is refused with a clear message instead of misread.
 /// 2: per-pair dissipated power, distribution observers.
-pub const FORMAT_VERSION: u32 = 2;
+/// 3: reciprocal masses and moments of inertia kept per particle.
+pub const FORMAT_VERSION: u32 = 3;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
 #[derive(Debug, Error)]

@@ -37,6 +37,11 @@ pub struct Particles {
     pub inertia_par: Vec<f64>,
     pub inertia_perp: Vec<f64>,
     pub volume: Vec<f64>,
+    /// `1 / m`, `1 / I_perp` and `1 / I_par - 1 / I_perp`: the step
+    /// multiplies by these instead of dividing (see [`omega_from`]).
+    pub inv_mass: Vec<f64>,
+    pub inv_inertia_perp: Vec<f64>,
+    pub inv_inertia_diff: Vec<f64>,
 }
 
 impl Particles {
@@ -65,6 +70,10 @@ impl Particles {
         self.inertia_par.push(shape.inertia_par);
         self.inertia_perp.push(shape.inertia_perp);
         self.volume.push(shape.volume());
+        self.inv_mass.push(1.0 / shape.mass);
+        self.inv_inertia_perp.push(1.0 / shape.inertia_perp);
+        self.inv_inertia_diff
+            .push(1.0 / shape.inertia_par - 1.0 / shape.inertia_perp);
     }
 
     /// Angular velocity of particle `i` from its angular momentum:
@@ -74,8 +83,8 @@ impl Particles {
         omega_from(
             self.ang_mom[i],
             self.axis[i],
-            self.inertia_par[i],
-            self.inertia_perp[i],
+            self.inv_inertia_perp[i],
+            self.inv_inertia_diff[i],
         )
     }
 
@@ -113,6 +122,9 @@ impl Particles {
         apply(&mut self.inertia_par, order);
         apply(&mut self.inertia_perp, order);
         apply(&mut self.volume, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia_perp, order);
+        apply(&mut self.inv_inertia_diff, order);
     }
 
     /// Bytes held by the particle arrays.
@@ -134,6 +146,9 @@ impl Particles {
             &self.inertia_par,
             &self.inertia_perp,
             &self.volume,
+            &self.inv_mass,
+            &self.inv_inertia_perp,
+            &self.inv_inertia_diff,
         ];
         v3.iter()
             .map(|v| v.capacity() * size_of::<DVec3>())
@@ -163,8 +178,10 @@ impl Particles {
     }
 }
 
-/// `w = L / I_perp + (1/I_par - 1/I_perp) (L.e) e` for an axisymmetric body.
+/// `w = L / I_perp + (1/I_par - 1/I_perp) (L.e) e` for an axisymmetric body,
+/// given `inv_perp = 1/I_perp` and `inv_diff = 1/I_par - 1/I_perp` (kept by
+/// the particles: no division in the step).
 #[inline]
-pub fn omega_from(l: DVec3, e: DVec3, i_par: f64, i_perp: f64) -> DVec3 {
-    l / i_perp + (1.0 / i_par - 1.0 / i_perp) * l.dot(e) * e
+pub fn omega_from(l: DVec3, e: DVec3, inv_perp: f64, inv_diff: f64) -> DVec3 {
+    l * inv_perp + inv_diff * l.dot(e) * e
 }
