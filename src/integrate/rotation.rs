@@ -17,8 +17,25 @@ use glam::{DQuat, DVec3};
 #[inline]
 pub fn free_rotation(q: DQuat, e: DVec3, l: DVec3, inv_perp: f64, inv_diff: f64, dt: f64) -> DQuat {
     let spin = l.dot(e) * inv_diff;
-    let precession = rotation_by(l * (dt * inv_perp));
-    renormalise(precession * q * spin_about_z(spin * dt))
+    let turned = rotation_by(l * (dt * inv_perp)) * q;
+    // Spheres (`inv_diff = 0`) and rods without spin skip the body turn.
+    renormalise(if spin == 0.0 {
+        turned
+    } else {
+        turned * spin_about_z(spin * dt)
+    })
+}
+
+/// The body axis `q z` of a unit quaternion: the third column of its
+/// rotation matrix (a third of the arithmetic of a general `q v`).
+#[inline]
+pub fn body_axis(q: DQuat) -> DVec3 {
+    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
+    DVec3::new(
+        2.0 * (x * z + w * y),
+        2.0 * (y * z - w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
 }
 
 /// Back onto the unit sphere. A product of unit quaternions is off by a few
@@ -91,6 +108,17 @@ fn half_angle_sin_cos(a: f64) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::particles::omega_from;
+
+    #[test]
+    fn body_axis_is_q_z() {
+        for q in [
+            DQuat::IDENTITY,
+            DQuat::from_xyzw(0.1, -0.7, 0.3, 0.5).normalize(),
+            DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 2.7),
+        ] {
+            assert!((body_axis(q) - q * DVec3::Z).length() < 4.0 * f64::EPSILON);
+        }
+    }
 
     #[test]
     fn renormalised_quaternions_are_unit_to_rounding() {

@@ -1,6 +1,6 @@
 //! The kick and drift stages of the velocity Verlet step, for all particles.
 
-use super::rotation::free_rotation;
+use super::rotation::{body_axis, free_rotation};
 use crate::domain::LeesEdwardsBox;
 use crate::particles::{omega_from, Particles};
 use glam::DVec3;
@@ -63,7 +63,7 @@ pub fn drift(
             let e_old = *e;
             // `e` is `q z` of the last drift (or of the start).
             *q = free_rotation(*q, e_old, *l, *inv_perp, *inv_diff, dt);
-            *e = *q * DVec3::Z;
+            *e = body_axis(*q);
             *w = omega_from(*l, *e, *inv_perp, *inv_diff);
             domain.wrap(x, v);
             let moved = du.length() + h * (*e - e_old).length();

@@ -8,6 +8,7 @@
 
 pub mod shape;
 
+use crate::integrate::rotation::body_axis;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -60,7 +61,7 @@ impl Particles {
         self.vel.push(DVec3::ZERO);
         self.orient.push(orient);
         self.ang_mom.push(DVec3::ZERO);
-        self.axis.push(orient * DVec3::Z);
+        self.axis.push(body_axis(orient));
         self.omega.push(DVec3::ZERO);
         self.force.push(DVec3::ZERO);
         self.torque.push(DVec3::ZERO);
@@ -91,7 +92,7 @@ impl Particles {
     /// Recompute `axis` and `omega` of every particle.
     pub fn update_derived(&mut self) {
         for i in 0..self.len() {
-            self.axis[i] = self.orient[i] * DVec3::Z;
+            self.axis[i] = body_axis(self.orient[i]);
             self.omega[i] = self.angular_velocity(i);
         }
     }

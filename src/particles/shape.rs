@@ -32,8 +32,13 @@ impl Spherocylinder {
         let m_h = density * 2.0 / 3.0 * PI * r * r * r;
         let inertia_par = r * r * (0.5 * m_c + 0.8 * m_h);
         let arm = 0.5 * lc + 0.375 * r;
-        let inertia_perp =
-            m_c * (lc * lc / 12.0 + 0.25 * r * r) + 2.0 * m_h * (83.0 / 320.0 * r * r + arm * arm);
+        // A sphere is isotropic: exactly, not to the rounding of the
+        // spherocylinder formula (the drift then skips the body spin).
+        let inertia_perp = if lc == 0.0 {
+            inertia_par
+        } else {
+            m_c * (lc * lc / 12.0 + 0.25 * r * r) + 2.0 * m_h * (83.0 / 320.0 * r * r + arm * arm)
+        };
         Self {
             radius: r,
             half_length: 0.5 * lc,
