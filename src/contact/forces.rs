@@ -1,10 +1,11 @@
-//! The force kernel: every listed pair is evaluated once (in parallel over
-//! fixed chunks of the pair list), then every particle gathers its pairs in
-//! a fixed order. No atomics and no thread-dependent summation order, so
-//! results are bit-identical for any number of threads. On one thread the
-//! pairs add their forces to their particles as they are evaluated, in
-//! list order, which is the gather's order: the same sums without the
-//! second pass over the pairs.
+//! The force kernel: every listed pair is evaluated once, and each touching
+//! pair adds its force and torques to its two particles right after its
+//! evaluation, in list order. On several threads the list is cut into one
+//! range per thread; a particle whose pairs all lie in one range is summed
+//! by that range's task, the others (with pairs in two ranges: about a
+//! fifth at N = 1e4, two threads) gather theirs from the pair records
+//! afterwards, in list order too. No atomics and no thread-dependent
+//! summation order, so results are bit-identical for any number of threads.
 
 use super::law::{ContactInput, ContactLaw};
 use super::pair::{Pair, SLIDING, TOUCHING};
@@ -69,6 +70,71 @@ pub struct Predicted {
 pub struct ForceScratch {
     partial: Vec<ContactSums>,
     predicted: Vec<Predicted>,
+    ownership: Ownership,
+    boundary_sums: Vec<(DVec3, DVec3)>,
+}
+
+/// Ranges of the pair list per worker thread. More ranges balance the load
+/// better but leave more particles with pairs in several ranges (to be
+/// gathered): at N = 1e4, 19% of the particles for 2 ranges, 31% for 4,
+/// 41% for 8; one range per thread was the fastest on two threads.
+const RANGES_PER_THREAD: usize = 1;
+
+/// Which range of the pair list holds all the pairs of each particle.
+#[derive(Clone, Debug, Default)]
+struct Ownership {
+    /// `(builds of the list, pairs per range, particles)` it was made for.
+    made_for: Option<(u64, usize, usize)>,
+    /// Range index, [`NO_PAIRS`] or [`SEVERAL_RANGES`].
+    owner: Vec<u32>,
+    /// Particles with pairs in several ranges, by increasing index.
+    boundary: Vec<u32>,
+}
+
+const NO_PAIRS: u32 = u32::MAX;
+const SEVERAL_RANGES: u32 = u32::MAX - 1;
+
+impl Ownership {
+    fn update(&mut self, list: &NeighbourList, n: usize, range_len: usize) {
+        let key = (list.builds, range_len, n);
+        if self.made_for == Some(key) {
+            return;
+        }
+        self.owner.clear();
+        self.owner.resize(n, NO_PAIRS);
+        for (k, pair) in list.pairs.iter().enumerate() {
+            let r = (k / range_len) as u32;
+            for q in [pair.i as usize, pair.j as usize] {
+                let o = &mut self.owner[q];
+                if *o == NO_PAIRS {
+                    *o = r;
+                } else if *o != r {
+                    *o = SEVERAL_RANGES;
+                }
+            }
+        }
+        self.boundary.clear();
+        self.boundary
+            .extend((0..n as u32).filter(|&k| self.owner[k as usize] == SEVERAL_RANGES));
+        self.made_for = Some(key);
+    }
+}
+
+/// A particle array written from several tasks at disjoint indices.
+#[derive(Clone, Copy)]
+struct Disjoint(*mut DVec3);
+// SAFETY: only used for writes at indices that one task owns (see
+// `scatter_parallel`).
+unsafe impl Send for Disjoint {}
+unsafe impl Sync for Disjoint {}
+
+impl Disjoint {
+    /// # Safety
+    /// `k` is in bounds and no other task accesses entry `k` meanwhile.
+    #[inline]
+    unsafe fn add(&self, k: usize, v: DVec3) {
+        *self.0.add(k) += v;
+    }
 }
 
 /// Evaluate all pairs, write `force`/`torque` of every particle, then (if
@@ -103,8 +169,9 @@ pub fn compute_forces<L: ContactLaw>(
                 omega: predicted_omega(particles, i, h),
             }
         });
-    if rayon::current_num_threads() == 1 {
-        let sums = scatter_serial(
+    let threads = rayon::current_num_threads();
+    let sums = if threads == 1 {
+        scatter_serial(
             law,
             particles,
             &mut list.pairs,
@@ -112,47 +179,108 @@ pub fn compute_forces<L: ContactLaw>(
             domain,
             dt,
             partial,
-        );
-        if kick != 0.0 {
-            kick_after_forces(particles, kick);
-        }
-        return sums;
+        )
+    } else {
+        let per = nchunks.div_ceil(RANGES_PER_THREAD * threads).max(1);
+        scratch
+            .ownership
+            .update(list, particles.len(), per * PAIR_CHUNK);
+        scatter_parallel(
+            law,
+            particles,
+            list,
+            (&scratch.predicted, &scratch.ownership),
+            domain,
+            dt,
+            (partial, per),
+            &mut scratch.boundary_sums,
+        )
+    };
+    if kick != 0.0 {
+        kick_after_forces(particles, kick);
     }
-    {
-        let p = PairView::of(particles);
-        let predicted = &scratch.predicted;
-        list.pairs
-            .par_chunks_mut(PAIR_CHUNK)
-            .zip(partial.par_iter_mut())
-            .for_each(|(pairs, sums)| {
-                // Sums in a local (registers, no shared cache lines), stored once.
-                let mut local = ContactSums::default();
-                evaluate_pairs(law, &p, predicted, domain, dt, pairs, &mut local, |_| {});
-                *sums = local;
-            });
-    }
-    let total = sum_chunks(partial);
+    sums
+}
 
-    let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
-    let p = &mut *particles;
+/// Several threads: the pair list is cut into ranges of `per` chunks,
+/// evaluated as parallel tasks. A particle whose pairs all lie in one
+/// range gets its forces added by that range's task as the pairs are
+/// evaluated (in list order, as on one thread); the others (with pairs in
+/// several ranges, a minority after the spatial sorting) gather theirs
+/// from the pair records afterwards, in the order of their adjacency list,
+/// which is list order too: every particle's sums are those of the serial
+/// path, bit for bit, for any number of threads and ranges.
+#[allow(clippy::too_many_arguments)]
+fn scatter_parallel<L: ContactLaw>(
+    law: &L,
+    particles: &mut Particles,
+    list: &mut NeighbourList,
+    (predicted, ownership): (&[Predicted], &Ownership),
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    (partial, per): (&mut [ContactSums], usize),
+    boundary_sums: &mut Vec<(DVec3, DVec3)>,
+) -> ContactSums {
     (
-        (p.force.par_iter_mut(), p.torque.par_iter_mut()),
-        (
-            p.vel.par_iter_mut(),
-            p.ang_mom.par_iter_mut(),
-            p.omega.par_iter_mut(),
-        ),
-        (
-            p.inv_mass.par_iter(),
-            p.axis.par_iter(),
-            p.inv_inertia_perp.par_iter(),
-            p.inv_inertia_diff.par_iter(),
-        ),
+        particles.force.par_iter_mut(),
+        particles.torque.par_iter_mut(),
     )
         .into_par_iter()
+        .with_min_len(1024)
+        .for_each(|(f, t)| {
+            *f = DVec3::ZERO;
+            *t = DVec3::ZERO;
+        });
+    let (force, torque) = (
+        Disjoint(particles.force.as_mut_ptr()),
+        Disjoint(particles.torque.as_mut_ptr()),
+    );
+    let view = PairView::of(particles);
+    let owner = &ownership.owner;
+    list.pairs
+        .par_chunks_mut(per * PAIR_CHUNK)
+        .zip(partial.par_chunks_mut(per))
         .enumerate()
-        .with_min_len(256)
-        .for_each(|(k, ((f, t), (v, l, w), (inv_m, e, inv_perp, inv_diff)))| {
+        .for_each(|(r, (pairs, sums))| {
+            let r = r as u32;
+            for (chunk, s) in pairs.chunks_mut(PAIR_CHUNK).zip(sums.iter_mut()) {
+                let mut local = ContactSums::default();
+                evaluate_pairs(
+                    law,
+                    &view,
+                    predicted,
+                    domain,
+                    dt,
+                    chunk,
+                    &mut local,
+                    |pair| {
+                        let (i, j) = (pair.i as usize, pair.j as usize);
+                        // SAFETY: `owner[k] == r` for at most one range `r`, and
+                        // only the task of range `r` writes entry `k`; the
+                        // arrays are not otherwise touched during this loop.
+                        unsafe {
+                            if owner[i] == r {
+                                force.add(i, pair.force);
+                                torque.add(i, pair.arm_i.cross(pair.force));
+                            }
+                            if owner[j] == r {
+                                force.add(j, -pair.force);
+                                torque.add(j, -pair.arm_j.cross(pair.force));
+                            }
+                        }
+                    },
+                );
+                *s = local;
+            }
+        });
+    let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
+    boundary_sums.resize(ownership.boundary.len(), (DVec3::ZERO, DVec3::ZERO));
+    boundary_sums
+        .par_iter_mut()
+        .zip(ownership.boundary.par_iter())
+        .with_min_len(64)
+        .for_each(|(out, &k)| {
+            let k = k as usize;
             let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
             for &entry in &adj[start[k] as usize..start[k + 1] as usize] {
                 let pair = &pairs[(entry >> 1) as usize];
@@ -167,17 +295,13 @@ pub fn compute_forces<L: ContactLaw>(
                     ts -= pair.arm_j.cross(pair.force);
                 }
             }
-            *f = fs;
-            *t = ts;
-            // The second half kick of velocity Verlet, fused into this pass
-            // (the same arithmetic as `integrate::kick`).
-            if kick != 0.0 {
-                *v += fs * (kick * inv_m);
-                *l += ts * kick;
-                *w = omega_from(*l, *e, *inv_perp, *inv_diff);
-            }
+            *out = (fs, ts);
         });
-    total
+    for (&k, &(f, t)) in ownership.boundary.iter().zip(boundary_sums.iter()) {
+        particles.force[k as usize] = f;
+        particles.torque[k as usize] = t;
+    }
+    sum_chunks(partial)
 }
 
 /// The chunk sums added in chunk order (the same order for any threads).
@@ -238,20 +362,33 @@ fn scatter_serial<L: ContactLaw>(
     sum_chunks(partial)
 }
 
-/// The second half kick with the forces just evaluated (the arithmetic of
-/// the gather pass of [`compute_forces`]).
+/// The second half kick of velocity Verlet with the forces just evaluated
+/// (the same arithmetic as `integrate::kick`, then `w` from the new `L`).
 fn kick_after_forces(p: &mut Particles, kick: f64) {
-    for k in 0..p.len() {
-        let (fs, ts) = (p.force[k], p.torque[k]);
-        p.vel[k] += fs * (kick * p.inv_mass[k]);
-        p.ang_mom[k] += ts * kick;
-        p.omega[k] = omega_from(
-            p.ang_mom[k],
-            p.axis[k],
-            p.inv_inertia_perp[k],
-            p.inv_inertia_diff[k],
-        );
-    }
+    (
+        (
+            p.vel.par_iter_mut(),
+            p.ang_mom.par_iter_mut(),
+            p.omega.par_iter_mut(),
+        ),
+        (
+            p.force.par_iter(),
+            p.torque.par_iter(),
+            p.inv_mass.par_iter(),
+        ),
+        (
+            p.axis.par_iter(),
+            p.inv_inertia_perp.par_iter(),
+            p.inv_inertia_diff.par_iter(),
+        ),
+    )
+        .into_par_iter()
+        .with_min_len(512)
+        .for_each(|((v, l, w), (f, t, inv_m), (e, inv_perp, inv_diff))| {
+            *v += *f * (kick * inv_m);
+            *l += *t * kick;
+            *w = omega_from(*l, *e, *inv_perp, *inv_diff);
+        });
 }
 
 /// The particle arrays the pair loop reads.
