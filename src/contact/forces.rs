@@ -80,6 +80,11 @@ pub struct ForceScratch {
 /// 41% for 8; one range per thread was the fastest on two threads.
 const RANGES_PER_THREAD: usize = 1;
 
+/// Fewer chunks of [`PAIR_CHUNK`] pairs per thread than this are evaluated
+/// on the calling thread alone (N = 1e3 rods, 9 chunks: two threads were
+/// not faster than one).
+const MIN_CHUNKS_PER_THREAD: usize = 8;
+
 /// Which range of the pair list holds all the pairs of each particle.
 #[derive(Clone, Debug, Default)]
 struct Ownership {
@@ -170,7 +175,9 @@ pub fn compute_forces<L: ContactLaw>(
             }
         });
     let threads = rayon::current_num_threads();
-    let sums = if threads == 1 {
+    // Both paths give the same bits: small lists stay on one thread, where
+    // splitting costs more than it saves.
+    let sums = if threads == 1 || nchunks < MIN_CHUNKS_PER_THREAD * threads {
         scatter_serial(
             law,
             particles,
