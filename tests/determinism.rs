@@ -47,3 +47,61 @@ fn compare(a: &(Vec<u8>, rodflow::Simulation), b: &(Vec<u8>, rodflow::Simulation
         "contact histories differ"
     );
 }
+
+/// The force loop's parallel path (ranges of the pair list, owned
+/// particles summed in place, the others gathered) gives the bits of the
+/// serial path for 2, 3 and 4 threads, for rods and spheres.
+#[test]
+fn parallel_force_paths_match_the_serial_one() {
+    for alpha in [2.0, 1.0] {
+        let cfg = Config::from_toml(&format!(
+            "[particles]\ncount = 400\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
+        ))
+        .unwrap();
+        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+        rodflow::prepare::start_shear(&mut sim, &cfg);
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+        let run = |threads: usize| {
+            let mut s = sim.clone();
+            s.set_min_chunks_per_thread(Some(0));
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            // Long enough for rebuilds and a spatial re-sorting.
+            pool.install(|| {
+                for _ in 0..3000 {
+                    s.step().unwrap();
+                }
+            });
+            s
+        };
+        let serial = run(1);
+        let builds = serial.neighbours.builds - sim.neighbours.builds;
+        assert!(builds >= 10, "{builds} rebuilds");
+        for threads in [2, 3, 4] {
+            let s = run(threads);
+            let what = format!("alpha {alpha}, {threads} threads");
+            assert!(s.particles.pos == serial.particles.pos, "positions, {what}");
+            assert!(
+                s.particles.force == serial.particles.force,
+                "forces, {what}"
+            );
+            assert!(
+                s.particles.torque == serial.particles.torque,
+                "torques, {what}"
+            );
+            assert!(
+                s.particles.orient == serial.particles.orient,
+                "orientations, {what}"
+            );
+            assert!(
+                s.neighbours.pairs == serial.neighbours.pairs,
+                "pairs, {what}"
+            );
+            assert!(s.contacts == serial.contacts, "contact sums, {what}");
+        }
+    }
+}

@@ -72,6 +72,8 @@ pub struct ForceScratch {
     predicted: Vec<Predicted>,
     ownership: Ownership,
     boundary_sums: Vec<(DVec3, DVec3)>,
+    /// Overrides [`MIN_CHUNKS_PER_THREAD`] (tests: 0 always splits).
+    pub min_chunks_per_thread: Option<usize>,
 }
 
 /// Ranges of the pair list per worker thread. More ranges balance the load
@@ -83,7 +85,7 @@ const RANGES_PER_THREAD: usize = 1;
 /// Fewer chunks of [`PAIR_CHUNK`] pairs per thread than this are evaluated
 /// on the calling thread alone (N = 1e3 rods, 9 chunks: two threads were
 /// not faster than one).
-const MIN_CHUNKS_PER_THREAD: usize = 8;
+pub const MIN_CHUNKS_PER_THREAD: usize = 8;
 
 /// Which range of the pair list holds all the pairs of each particle.
 #[derive(Clone, Debug, Default)]
@@ -177,7 +179,10 @@ pub fn compute_forces<L: ContactLaw>(
     let threads = rayon::current_num_threads();
     // Both paths give the same bits: small lists stay on one thread, where
     // splitting costs more than it saves.
-    let sums = if threads == 1 || nchunks < MIN_CHUNKS_PER_THREAD * threads {
+    let min_chunks = scratch
+        .min_chunks_per_thread
+        .unwrap_or(MIN_CHUNKS_PER_THREAD);
+    let sums = if threads == 1 || nchunks < min_chunks * threads {
         scatter_serial(
             law,
             particles,

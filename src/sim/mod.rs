@@ -188,6 +188,14 @@ impl Simulation {
         Ok(())
     }
 
+    /// Split the force loop over the threads even for lists shorter than
+    /// [`crate::contact::forces::MIN_CHUNKS_PER_THREAD`] chunks per thread
+    /// (`0`: always; `None`: the default). Results are the same either way:
+    /// for tests of exactly that, and for tuning.
+    pub fn set_min_chunks_per_thread(&mut self, chunks: Option<usize>) {
+        self.scratch_pairs.min_chunks_per_thread = chunks;
+    }
+
     /// Recompute the kinetic part of the stress after the state was edited.
     pub fn refresh_measurement(&mut self) {
         self.measure();
