@@ -130,7 +130,7 @@ pub enum Ended {
 /// Rough cost of a particle-step on one core, for the estimate of
 /// `--dry-run` (rods of aspect ratio 2 on the development machine, see
 /// BENCHMARKS.md).
-const SECONDS_PER_PARTICLE_STEP: f64 = 0.5e-6;
+const SECONDS_PER_PARTICLE_STEP: f64 = 0.4e-6;
 
 fn read_spec(file: &Path) -> Result<(SweepSpec, Vec<sweep::PlannedRun>, String, String), Report> {
     let text =
@@ -163,7 +163,7 @@ pub fn dry_run(file: &Path) -> Result<(), Report> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
         "{} runs, {total:.3e} particle-steps of shear (plus preparation): roughly {} (h:mm:ss) \
-         on one core at {} us per particle-step, {} on the {cores} cores here",
+         on one core at {:.2} us per particle-step, {} on the {cores} cores here",
         runs.len(),
         hms(seconds),
         SECONDS_PER_PARTICLE_STEP * 1e6,
