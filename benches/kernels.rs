@@ -91,5 +91,16 @@ fn steps(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, geometry, contact_law, steps);
+/// Criterion's HTML reports draw with plotters, which (built without system
+/// font lookup, see `plot::chart`) needs the embedded font registered.
+fn config() -> Criterion {
+    rodflow::plot::chart::register_font();
+    Criterion::default()
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = geometry, contact_law, steps
+}
 criterion_main!(benches);

@@ -194,7 +194,10 @@ pub fn viridis(t: f64) -> RGBColor {
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
-fn register_font() {
+/// Register the embedded DejaVu Sans as plotters' `sans-serif` (regular
+/// and bold): plotters is built without system font lookup, so any use of
+/// it in this process (our figures, criterion's reports) needs this first.
+pub fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let _ = plotters::style::register_font(
@@ -202,6 +205,7 @@ fn register_font() {
             FontStyle::Normal,
             dejavu::sans::regular(),
         );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold());
     });
 }
 
