@@ -255,35 +255,25 @@ fn scatter_parallel<L: ContactLaw>(
         .enumerate()
         .for_each(|(r, (pairs, sums))| {
             let r = r as u32;
-            for (chunk, s) in pairs.chunks_mut(PAIR_CHUNK).zip(sums.iter_mut()) {
-                let mut local = ContactSums::default();
-                evaluate_pairs(
-                    law,
-                    &view,
-                    predicted,
-                    domain,
-                    dt,
-                    chunk,
-                    &mut local,
-                    |pair| {
-                        let (i, j) = (pair.i as usize, pair.j as usize);
+            evaluate_chunks(
+                law,
+                &view,
+                predicted,
+                domain,
+                dt,
+                (pairs, sums),
+                |k, f, t| {
+                    if owner[k] == r {
                         // SAFETY: `owner[k] == r` for at most one range `r`, and
                         // only the task of range `r` writes entry `k`; the
                         // arrays are not otherwise touched during this loop.
                         unsafe {
-                            if owner[i] == r {
-                                force.add(i, pair.force);
-                                torque.add(i, pair.arm_i.cross(pair.force));
-                            }
-                            if owner[j] == r {
-                                force.add(j, -pair.force);
-                                torque.add(j, -pair.arm_j.cross(pair.force));
-                            }
+                            force.add(k, f);
+                            torque.add(k, t);
                         }
-                    },
-                );
-                *s = local;
-            }
+                    }
+                },
+            );
         });
     let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
     boundary_sums.resize(ownership.boundary.len(), (DVec3::ZERO, DVec3::ZERO));
@@ -339,39 +329,62 @@ fn scatter_serial<L: ContactLaw>(
     dt: f64,
     partial: &mut [ContactSums],
 ) -> ContactSums {
-    let view = PairView {
-        pos: &particles.pos,
-        vel: &particles.vel,
-        omega: &particles.omega,
-        axis: &particles.axis,
-        radius: &particles.radius,
-        half_length: &particles.half_length,
-        mass: &particles.mass,
-    };
-    let (force, torque) = (&mut particles.force, &mut particles.torque);
+    // Out of the particles while the pairs read them (moves, no copies).
+    let (mut force, mut torque) = (
+        std::mem::take(&mut particles.force),
+        std::mem::take(&mut particles.torque),
+    );
     force.fill(DVec3::ZERO);
     torque.fill(DVec3::ZERO);
-    for (chunk, sums) in pairs.chunks_mut(PAIR_CHUNK).zip(partial.iter_mut()) {
+    let view = PairView::of(particles);
+    evaluate_chunks(
+        law,
+        &view,
+        predicted,
+        domain,
+        dt,
+        (pairs, partial),
+        |k, f, t| {
+            force[k] += f;
+            torque[k] += t;
+        },
+    );
+    particles.force = force;
+    particles.torque = torque;
+    sum_chunks(partial)
+}
+
+/// Evaluate `pairs` chunk by chunk of [`PAIR_CHUNK`] (the sums of chunk
+/// `c` into `sums[c]`) and hand every touching pair's contributions to
+/// `add(particle, force, torque)` in list order, `i` then `j` (`x + (-y)`
+/// is `x - y` exactly: the same bits as subtracting the pair's force).
+#[inline]
+fn evaluate_chunks<L: ContactLaw>(
+    law: &L,
+    view: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    (pairs, sums): (&mut [Pair], &mut [ContactSums]),
+    mut add: impl FnMut(usize, DVec3, DVec3),
+) {
+    for (chunk, s) in pairs.chunks_mut(PAIR_CHUNK).zip(sums.iter_mut()) {
         let mut local = ContactSums::default();
         evaluate_pairs(
             law,
-            &view,
+            view,
             predicted,
             domain,
             dt,
             chunk,
             &mut local,
             |pair| {
-                let (i, j) = (pair.i as usize, pair.j as usize);
-                force[i] += pair.force;
-                torque[i] += pair.arm_i.cross(pair.force);
-                force[j] -= pair.force;
-                torque[j] -= pair.arm_j.cross(pair.force);
+                add(pair.i as usize, pair.force, pair.arm_i.cross(pair.force));
+                add(pair.j as usize, -pair.force, -pair.arm_j.cross(pair.force));
             },
         );
-        *sums = local;
+        *s = local;
     }
-    sum_chunks(partial)
 }
 
 /// The second half kick of velocity Verlet with the forces just evaluated
