@@ -90,8 +90,9 @@ pub const MIN_CHUNKS_PER_THREAD: usize = 8;
 /// Which range of the pair list holds all the pairs of each particle.
 #[derive(Clone, Debug, Default)]
 struct Ownership {
-    /// `(builds of the list, pairs per range, particles)` it was made for.
-    made_for: Option<(u64, usize, usize)>,
+    /// `(builds of the list, pairs, pairs per range, particles)` it was
+    /// made for.
+    made_for: Option<(u64, usize, usize, usize)>,
     /// Range index, [`NO_PAIRS`] or [`SEVERAL_RANGES`].
     owner: Vec<u32>,
     /// Particles with pairs in several ranges, by increasing index.
@@ -103,7 +104,7 @@ const SEVERAL_RANGES: u32 = u32::MAX - 1;
 
 impl Ownership {
     fn update(&mut self, list: &NeighbourList, n: usize, range_len: usize) {
-        let key = (list.builds, range_len, n);
+        let key = (list.builds, list.pairs.len(), range_len, n);
         if self.made_for == Some(key) {
             return;
         }
@@ -264,9 +265,11 @@ fn scatter_parallel<L: ContactLaw>(
                 (pairs, sums),
                 |k, f, t| {
                     if owner[k] == r {
-                        // SAFETY: `owner[k] == r` for at most one range `r`, and
-                        // only the task of range `r` writes entry `k`; the
-                        // arrays are not otherwise touched during this loop.
+                        // SAFETY: `owner` maps each particle to one value, so
+                        // `owner[k] == r` holds for at most one range `r` and
+                        // only that range's task writes entry `k` (`k < n`,
+                        // the length of `owner`, `force` and `torque`); nothing
+                        // else touches these arrays during this loop.
                         unsafe {
                             force.add(k, f);
                             torque.add(k, t);
