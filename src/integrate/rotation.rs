@@ -70,16 +70,13 @@ fn rotation_by(v: DVec3) -> DQuat {
 /// The rotation by `angle` about the body axis `z`.
 #[inline]
 fn spin_about_z(angle: f64) -> DQuat {
-    if angle == 0.0 {
-        return DQuat::IDENTITY;
-    }
     let (s, c) = half_angle_sin_cos(angle.abs());
     DQuat::from_xyzw(0.0, 0.0, s.copysign(angle), c)
 }
 
 /// `(sin(a/2), cos(a/2))` for `a >= 0`. A step turns a grain by much less
-/// than 0.1 rad, where the Taylor polynomials to degree 9 in `a/2` are
-/// exact to rounding (the first omitted term is below `1e-19` relative);
+/// than 0.1 rad, where the Taylor polynomials in `a/2` (to degree 9 for
+/// the sine, 10 for the cosine) are exact to rounding (the first omitted term is below `1e-19` relative);
 /// they save the library call of `sin_cos` in the drift of every particle.
 #[inline]
 fn half_angle_sin_cos(a: f64) -> (f64, f64) {
