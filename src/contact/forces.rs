@@ -71,7 +71,6 @@ pub struct ForceScratch {
     partial: Vec<ContactSums>,
     predicted: Vec<Predicted>,
     ownership: Ownership,
-    boundary_sums: Vec<(DVec3, DVec3)>,
     /// Overrides [`MIN_CHUNKS_PER_THREAD`] (tests: 0 always splits).
     pub min_chunks_per_thread: Option<usize>,
 }
@@ -128,7 +127,8 @@ impl Ownership {
     }
 }
 
-/// A particle array written from several tasks at disjoint indices.
+/// A particle array written from several tasks at disjoint indices
+/// (cleared to zero before: adding to zero is setting).
 #[derive(Clone, Copy)]
 struct Disjoint(*mut DVec3);
 // SAFETY: only used for writes at indices that one task owns (see
@@ -161,21 +161,37 @@ pub fn compute_forces<L: ContactLaw>(
     let partial = &mut scratch.partial;
     partial.clear();
     partial.resize(nchunks, ContactSums::default());
-    // Velocities at the evaluation time, once per particle.
+    // Velocities at the evaluation time, once per particle, from the old
+    // forces, which are then cleared for the sums of this evaluation.
     let h = 0.5 * dt;
     scratch
         .predicted
         .resize(particles.len(), Predicted::default());
-    scratch
-        .predicted
-        .par_iter_mut()
-        .enumerate()
+    let p = &mut *particles;
+    (
+        (
+            scratch.predicted.par_iter_mut(),
+            p.force.par_iter_mut(),
+            p.torque.par_iter_mut(),
+        ),
+        (p.vel.par_iter(), p.ang_mom.par_iter(), p.axis.par_iter()),
+        (
+            p.inv_mass.par_iter(),
+            p.inv_inertia_perp.par_iter(),
+            p.inv_inertia_diff.par_iter(),
+        ),
+    )
+        .into_par_iter()
         .with_min_len(512)
-        .for_each(|(i, out)| {
+        .for_each(|((out, f, t), (v, l, e), (inv_m, inv_perp, inv_diff))| {
+            // `v(t + dt/2) + F(t) dt/2m` (and `w` from `L + T dt/2`):
+            // removes the half-step lag of the velocity-dependent forces.
             *out = Predicted {
-                velocity: predicted_velocity(particles, i, h),
-                omega: predicted_omega(particles, i, h),
-            }
+                velocity: *v + *f * (h * inv_m),
+                omega: omega_from(*l + *t * h, *e, *inv_perp, *inv_diff),
+            };
+            *f = DVec3::ZERO;
+            *t = DVec3::ZERO;
         });
     let threads = rayon::current_num_threads();
     // Both paths give the same bits: small lists stay on one thread, where
@@ -206,7 +222,6 @@ pub fn compute_forces<L: ContactLaw>(
             domain,
             dt,
             (partial, per),
-            &mut scratch.boundary_sums,
         )
     };
     if kick != 0.0 {
@@ -232,18 +247,7 @@ fn scatter_parallel<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     (partial, per): (&mut [ContactSums], usize),
-    boundary_sums: &mut Vec<(DVec3, DVec3)>,
 ) -> ContactSums {
-    (
-        particles.force.par_iter_mut(),
-        particles.torque.par_iter_mut(),
-    )
-        .into_par_iter()
-        .with_min_len(1024)
-        .for_each(|(f, t)| {
-            *f = DVec3::ZERO;
-            *t = DVec3::ZERO;
-        });
     let (force, torque) = (
         Disjoint(particles.force.as_mut_ptr()),
         Disjoint(particles.torque.as_mut_ptr()),
@@ -279,12 +283,11 @@ fn scatter_parallel<L: ContactLaw>(
             );
         });
     let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
-    boundary_sums.resize(ownership.boundary.len(), (DVec3::ZERO, DVec3::ZERO));
-    boundary_sums
-        .par_iter_mut()
-        .zip(ownership.boundary.par_iter())
+    ownership
+        .boundary
+        .par_iter()
         .with_min_len(64)
-        .for_each(|(out, &k)| {
+        .for_each(|&k| {
             let k = k as usize;
             let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
             for &entry in &adj[start[k] as usize..start[k + 1] as usize] {
@@ -300,12 +303,13 @@ fn scatter_parallel<L: ContactLaw>(
                     ts -= pair.arm_j.cross(pair.force);
                 }
             }
-            *out = (fs, ts);
+            // SAFETY: the boundary list holds each particle once, none of
+            // them written by the loop above (their owner is no range).
+            unsafe {
+                force.add(k, fs);
+                torque.add(k, ts);
+            }
         });
-    for (&k, &(f, t)) in ownership.boundary.iter().zip(boundary_sums.iter()) {
-        particles.force[k as usize] = f;
-        particles.torque[k as usize] = t;
-    }
     sum_chunks(partial)
 }
 
@@ -337,8 +341,6 @@ fn scatter_serial<L: ContactLaw>(
         std::mem::take(&mut particles.force),
         std::mem::take(&mut particles.torque),
     );
-    force.fill(DVec3::ZERO);
-    torque.fill(DVec3::ZERO);
     let view = PairView::of(particles);
     evaluate_chunks(
         law,
@@ -444,24 +446,6 @@ impl<'a> PairView<'a> {
     }
 }
 
-/// Velocity at the time of the force evaluation, `v(t + dt/2) + F(t) dt / 2m`:
-/// removes the half-step lag of the velocity-dependent forces.
-#[inline]
-fn predicted_velocity(p: &Particles, i: usize, h: f64) -> DVec3 {
-    p.vel[i] + p.force[i] * (h * p.inv_mass[i])
-}
-
-/// Angular velocity predicted like [`predicted_velocity`], from `L + T dt/2`.
-#[inline]
-fn predicted_omega(p: &Particles, i: usize, h: f64) -> DVec3 {
-    omega_from(
-        p.ang_mom[i] + p.torque[i] * h,
-        p.axis[i],
-        p.inv_inertia_perp[i],
-        p.inv_inertia_diff[i],
-    )
-}
-
 /// Pairs per batch of [`evaluate_pairs`].
 const BATCH: usize = 32;
 
@@ -486,6 +470,7 @@ struct Touching {
 /// kept it waiting). The same operations in the same order per pair, and
 /// the sums in pair order: the results do not depend on the batching.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn evaluate_pairs<L: ContactLaw>(
     law: &L,
     p: &PairView,
