@@ -157,6 +157,17 @@ pub fn compute_forces<L: ContactLaw>(
     kick: f64,
     scratch: &mut ForceScratch,
 ) -> ContactSums {
+    let n = particles.len();
+    // The parallel path writes through raw pointers, bounded by `n`: the
+    // arrays must really have that length (their fields are public).
+    assert!(
+        particles.force.len() == n && particles.torque.len() == n,
+        "force/torque arrays do not match the particle count"
+    );
+    assert!(
+        list.adjacency_start.len() == n + 1,
+        "the neighbour list does not match the particles (rebuild it first)"
+    );
     let nchunks = list.pairs.len().div_ceil(PAIR_CHUNK);
     let partial = &mut scratch.partial;
     partial.clear();

@@ -102,6 +102,13 @@ impl NeighbourList {
             + self.grid.heap_bytes()
     }
 
+    /// Mark the list as not matching the particles (e.g. after they were
+    /// re-ordered and the rebuild failed): the next [`Self::needs_rebuild`]
+    /// says so, and nothing may evaluate it before.
+    pub fn invalidate(&mut self) {
+        self.adjacency_start.clear();
+    }
+
     /// Does any listed contact risk being missed at the current state?
     pub fn needs_rebuild(&self, particles: &Particles, domain: &LeesEdwardsBox) -> bool {
         if self.adjacency_start.len() != particles.len() + 1 {

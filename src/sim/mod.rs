@@ -184,7 +184,11 @@ impl Simulation {
             pair.i = new_index[pair.i as usize];
             pair.j = new_index[pair.j as usize];
         }
-        self.neighbours.build(&self.particles, &self.domain)?;
+        if let Err(e) = self.neighbours.build(&self.particles, &self.domain) {
+            // The list still describes the old order: never use it again.
+            self.neighbours.invalidate();
+            return Err(e.into());
+        }
         Ok(())
     }
 
