@@ -25,6 +25,7 @@ pub mod error;
 pub mod geometry;
 pub mod integrate;
 pub mod io;
+pub mod lanes;
 pub mod neighbour;
 pub mod observe;
 pub mod particles;

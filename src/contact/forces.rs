@@ -7,10 +7,10 @@
 //! afterwards, in list order too. No atomics and no thread-dependent
 //! summation order, so results are bit-identical for any number of threads.
 
-use super::law::{ContactInput, ContactLaw};
-use super::pair::{Pair, SLIDING, TOUCHING};
+use super::kernel::{evaluate_pairs, Measure, PairView};
+use super::law::ContactLaw;
+use super::pair::Pair;
 use crate::domain::LeesEdwardsBox;
-use crate::geometry::closest_points;
 use crate::neighbour::NeighbourList;
 use crate::particles::{omega_from, Particles};
 use glam::DVec3;
@@ -65,12 +65,40 @@ pub struct Predicted {
     pub omega: DVec3,
 }
 
+/// What one evaluation is asked for.
+#[derive(Clone, Copy, Debug)]
+struct Eval {
+    dt: f64,
+    measure: Measure,
+    /// Every grain is a sphere.
+    spheres: bool,
+}
+
+/// Whether every grain is a sphere, looked at again when the list was rebuilt.
+#[derive(Clone, Debug, Default)]
+struct SphereCheck {
+    made_for: Option<(u64, usize)>,
+    spheres: bool,
+}
+
+impl SphereCheck {
+    fn all_spheres(&mut self, particles: &Particles, list: &NeighbourList) -> bool {
+        let key = (list.builds, particles.len());
+        if self.made_for != Some(key) {
+            self.spheres = particles.half_length.iter().all(|&h| h == 0.0);
+            self.made_for = Some(key);
+        }
+        self.spheres
+    }
+}
+
 /// Reusable buffers of [`compute_forces`].
 #[derive(Clone, Debug, Default)]
 pub struct ForceScratch {
     partial: Vec<ContactSums>,
     predicted: Vec<Predicted>,
     ownership: Ownership,
+    spheres: SphereCheck,
     /// Overrides [`MIN_CHUNKS_PER_THREAD`] (tests: 0 always splits).
     pub min_chunks_per_thread: Option<usize>,
 }
@@ -148,6 +176,12 @@ impl Disjoint {
 /// Evaluate all pairs, write `force`/`torque` of every particle, then (if
 /// `kick` is not 0) kick velocities and angular momenta by `kick` with the
 /// new forces, and return the contact sums.
+///
+/// With [`Measure::Minimal`] only what the step itself needs is summed
+/// (`virial[1][1]`, the contact count, the largest overlap; the other sums
+/// are zero) and the pairs' `power` is left as it was: the forces, torques
+/// and contact histories are the same bits either way.
+#[allow(clippy::too_many_arguments)]
 pub fn compute_forces<L: ContactLaw>(
     law: &L,
     particles: &mut Particles,
@@ -155,6 +189,7 @@ pub fn compute_forces<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     kick: f64,
+    measure: Measure,
     scratch: &mut ForceScratch,
 ) -> ContactSums {
     let n = particles.len();
@@ -204,6 +239,11 @@ pub fn compute_forces<L: ContactLaw>(
             *f = DVec3::ZERO;
             *t = DVec3::ZERO;
         });
+    let eval = Eval {
+        dt,
+        measure,
+        spheres: scratch.spheres.all_spheres(particles, list),
+    };
     let threads = rayon::current_num_threads();
     // Both paths give the same bits: small lists stay on one thread, where
     // splitting costs more than it saves.
@@ -217,7 +257,7 @@ pub fn compute_forces<L: ContactLaw>(
             &mut list.pairs,
             &scratch.predicted,
             domain,
-            dt,
+            eval,
             partial,
         )
     } else {
@@ -231,7 +271,7 @@ pub fn compute_forces<L: ContactLaw>(
             list,
             (&scratch.predicted, &scratch.ownership),
             domain,
-            dt,
+            eval,
             (partial, per),
         )
     };
@@ -256,14 +296,14 @@ fn scatter_parallel<L: ContactLaw>(
     list: &mut NeighbourList,
     (predicted, ownership): (&[Predicted], &Ownership),
     domain: &LeesEdwardsBox,
-    dt: f64,
+    eval: Eval,
     (partial, per): (&mut [ContactSums], usize),
 ) -> ContactSums {
     let (force, torque) = (
         Disjoint(particles.force.as_mut_ptr()),
         Disjoint(particles.torque.as_mut_ptr()),
     );
-    let view = PairView::of(particles);
+    let view = PairView::of(particles, eval.spheres);
     let owner = &ownership.owner;
     list.pairs
         .par_chunks_mut(per * PAIR_CHUNK)
@@ -276,7 +316,7 @@ fn scatter_parallel<L: ContactLaw>(
                 &view,
                 predicted,
                 domain,
-                dt,
+                eval,
                 (pairs, sums),
                 |k, f, t| {
                     if owner[k] == r {
@@ -344,7 +384,7 @@ fn scatter_serial<L: ContactLaw>(
     pairs: &mut [Pair],
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
-    dt: f64,
+    eval: Eval,
     partial: &mut [ContactSums],
 ) -> ContactSums {
     // Out of the particles while the pairs read them (moves, no copies).
@@ -352,13 +392,13 @@ fn scatter_serial<L: ContactLaw>(
         std::mem::take(&mut particles.force),
         std::mem::take(&mut particles.torque),
     );
-    let view = PairView::of(particles);
+    let view = PairView::of(particles, eval.spheres);
     evaluate_chunks(
         law,
         &view,
         predicted,
         domain,
-        dt,
+        eval,
         (pairs, partial),
         |k, f, t| {
             force[k] += f;
@@ -380,7 +420,7 @@ fn evaluate_chunks<L: ContactLaw>(
     view: &PairView,
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
-    dt: f64,
+    eval: Eval,
     (pairs, sums): (&mut [Pair], &mut [ContactSums]),
     mut add: impl FnMut(usize, DVec3, DVec3),
 ) {
@@ -391,13 +431,11 @@ fn evaluate_chunks<L: ContactLaw>(
             view,
             predicted,
             domain,
-            dt,
+            eval.dt,
+            eval.measure,
             chunk,
             &mut local,
-            |pair| {
-                add(pair.i as usize, pair.force, pair.arm_i.cross(pair.force));
-                add(pair.j as usize, -pair.force, -pair.arm_j.cross(pair.force));
-            },
+            &mut add,
         );
         *s = local;
     }
@@ -430,183 +468,4 @@ fn kick_after_forces(p: &mut Particles, kick: f64) {
             *l += *t * kick;
             *w = omega_from(*l, *e, *inv_perp, *inv_diff);
         });
-}
-
-/// The particle arrays the pair loop reads.
-struct PairView<'a> {
-    pos: &'a [DVec3],
-    vel: &'a [DVec3],
-    omega: &'a [DVec3],
-    axis: &'a [DVec3],
-    radius: &'a [f64],
-    half_length: &'a [f64],
-    mass: &'a [f64],
-}
-
-impl<'a> PairView<'a> {
-    fn of(p: &'a Particles) -> Self {
-        Self {
-            pos: &p.pos,
-            vel: &p.vel,
-            omega: &p.omega,
-            axis: &p.axis,
-            radius: &p.radius,
-            half_length: &p.half_length,
-            mass: &p.mass,
-        }
-    }
-}
-
-/// Pairs per batch of [`evaluate_pairs`].
-const BATCH: usize = 32;
-
-/// A touching pair between the two phases of [`evaluate_pairs`].
-#[derive(Clone, Copy)]
-struct Touching {
-    /// Position of the pair in its batch.
-    at: usize,
-    dr: DVec3,
-    arm_i: DVec3,
-    arm_j: DVec3,
-    input: ContactInput,
-    relative_overlap: f64,
-}
-
-/// Evaluate `pairs` in order, calling `touched(pair)` after each touching
-/// one. Two phases per batch of [`BATCH`] pairs: the geometry of every
-/// pair (distance, normal, lever arms, relative velocities), then the
-/// contact law of the touching ones. Each phase is a short loop whose
-/// iterations are independent, so the processor overlaps several pairs
-/// (one long loop body, with its chain of square roots and divisions,
-/// kept it waiting). The same operations in the same order per pair, and
-/// the sums in pair order: the results do not depend on the batching.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn evaluate_pairs<L: ContactLaw>(
-    law: &L,
-    p: &PairView,
-    predicted: &[Predicted],
-    domain: &LeesEdwardsBox,
-    dt: f64,
-    pairs: &mut [Pair],
-    sums: &mut ContactSums,
-    mut touched: impl FnMut(&Pair),
-) {
-    let mut touching = [const { None::<Touching> }; BATCH];
-    for batch in pairs.chunks_mut(BATCH) {
-        let mut n = 0;
-        for (at, pair) in batch.iter_mut().enumerate() {
-            if let Some(t) = geometry(p, predicted, domain, at, pair) {
-                touching[n] = Some(t);
-                n += 1;
-            }
-        }
-        for t in touching[..n].iter().flatten() {
-            let pair = &mut batch[t.at];
-            apply_law(law, dt, t, pair, sums);
-            touched(pair);
-        }
-    }
-}
-
-/// Phase 1 of [`evaluate_pairs`]: `None` (and the record cleared) when the
-/// pair is apart.
-#[inline(always)]
-fn geometry(
-    p: &PairView,
-    predicted: &[Predicted],
-    domain: &LeesEdwardsBox,
-    at: usize,
-    pair: &mut Pair,
-) -> Option<Touching> {
-    let (i, j) = (pair.i as usize, pair.j as usize);
-    let (dr, ny) = domain.minimum_image(p.pos[i] - p.pos[j]);
-    let (ei, ej) = (p.axis[i], p.axis[j]);
-    let (ri, rj) = (p.radius[i], p.radius[j]);
-    let cp = closest_points(dr, ei, p.half_length[i], ej, p.half_length[j]);
-    let sep = cp.separation(dr, ei, ej);
-    let d2 = sep.length_squared();
-    let reach = ri + rj;
-    if d2 >= reach * reach {
-        // Apart: clear the record once, then leave its cache line clean.
-        if pair.flags != 0 || pair.prepaid != 0.0 {
-            pair.flags = 0;
-            pair.prepaid = 0.0;
-            pair.power = 0.0;
-            pair.spring = DVec3::ZERO;
-            pair.force = DVec3::ZERO;
-        }
-        return None;
-    }
-    let dist = d2.sqrt();
-    let normal = if dist > 1e-12 * reach {
-        sep / dist
-    } else {
-        // Axes intersect: any direction normal to both is a valid normal.
-        let c = ei.cross(ej);
-        if c.length_squared() > 1e-24 {
-            c.normalize()
-        } else {
-            ei.any_orthonormal_vector()
-        }
-    };
-    let overlap = reach - dist;
-    // Contact point, relative to the centre of i: p_j + (R_j - delta/2) n.
-    let arm_i = -dr + cp.t * ej + (rj - 0.5 * overlap) * normal;
-    let arm_j = arm_i + dr;
-    let (pi, pj) = (&predicted[i], &predicted[j]);
-    let vi = pi.velocity + pi.omega.cross(arm_i);
-    let vj = domain.image_velocity(pj.velocity, ny) + pj.omega.cross(arm_j);
-    let step_vi = p.vel[i] + p.omega[i].cross(arm_i);
-    let step_vj = domain.image_velocity(p.vel[j], ny) + p.omega[j].cross(arm_j);
-    let (mi, mj) = (p.mass[i], p.mass[j]);
-    Some(Touching {
-        at,
-        dr,
-        arm_i,
-        arm_j,
-        input: ContactInput {
-            overlap,
-            normal,
-            velocity: vi - vj,
-            step_velocity: step_vi - step_vj,
-            reduced_mass: mi * mj / (mi + mj),
-            new_contact: !pair.touching(),
-            prepaid: pair.prepaid,
-        },
-        relative_overlap: overlap / (2.0 * ri.min(rj)),
-    })
-}
-
-/// Phase 2 of [`evaluate_pairs`]: the contact law, the record and the sums.
-#[inline(always)]
-fn apply_law<L: ContactLaw>(
-    law: &L,
-    dt: f64,
-    t: &Touching,
-    pair: &mut Pair,
-    sums: &mut ContactSums,
-) {
-    let out = law.evaluate(&t.input, &mut pair.spring, dt);
-    pair.force = out.force;
-    pair.prepaid = out.prepay_next;
-    pair.power = (out.collisional_power + out.sliding_power) as f32;
-    pair.arm_i = t.arm_i;
-    pair.arm_j = t.arm_j;
-    pair.flags = TOUCHING | if out.sliding { SLIDING } else { 0 };
-    let (l, f) = (t.dr.to_array(), out.force.to_array());
-    for a in 0..3 {
-        for b in 0..3 {
-            sums.virial[a][b] += l[a] * f[b];
-        }
-    }
-    sums.collisional_power += out.collisional_power;
-    sums.sliding_power += out.sliding_power;
-    sums.elastic_energy += out.elastic_energy;
-    sums.contacts += 1;
-    sums.sliding += out.sliding as u64;
-    if t.relative_overlap > sums.max_overlap {
-        sums.max_overlap = t.relative_overlap;
-        sums.max_overlap_key = pair.key;
-    }
 }

@@ -34,6 +34,7 @@
 //! would overcount it by `k_t |v_t|^2 dt / 2` per step, which is not small
 //! when `k_t |v_t| dt` is comparable to `mu_p |F_n|`.)
 
+use crate::lanes::{F4, M4, V4};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -78,11 +79,66 @@ pub struct ContactOutput {
     pub prepay_next: f64,
 }
 
+/// What a contact law needs to know about four touching pairs (the fields
+/// of [`ContactInput`], one lane per pair).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactLanes {
+    pub overlap: F4,
+    pub normal: V4,
+    pub velocity: V4,
+    pub step_velocity: V4,
+    pub reduced_mass: F4,
+    pub new_contact: M4,
+    pub prepaid: F4,
+}
+
+/// [`ContactOutput`] of four pairs.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct OutputLanes {
+    pub force: V4,
+    pub normal_force: F4,
+    pub collisional_power: F4,
+    pub sliding_power: F4,
+    pub elastic_energy: F4,
+    pub sliding: M4,
+    pub prepay_next: F4,
+}
+
 /// A pairwise contact force law, monomorphised into the force kernel.
+///
+/// The kernel evaluates four touching pairs at once ([`ContactLaw::evaluate4`],
+/// branch-free, one SIMD lane per pair); [`ContactLaw::evaluate`] is one pair
+/// through the same code, so both give the same bits.
 pub trait ContactLaw: Sync + Send {
-    /// Force on `i` for a touching pair; `spring` is the pair's tangential
-    /// history, updated in place.
-    fn evaluate(&self, c: &ContactInput, spring: &mut DVec3, dt: f64) -> ContactOutput;
+    /// Forces on `i` for four touching pairs; `spring` holds their
+    /// tangential histories, updated in place.
+    fn evaluate4(&self, c: &ContactLanes, spring: &mut V4, dt: f64) -> OutputLanes;
+
+    /// Force on `i` for one touching pair; `spring` is the pair's
+    /// tangential history, updated in place.
+    fn evaluate(&self, c: &ContactInput, spring: &mut DVec3, dt: f64) -> ContactOutput {
+        let lanes = ContactLanes {
+            overlap: F4::splat(c.overlap),
+            normal: V4::splat(c.normal),
+            velocity: V4::splat(c.velocity),
+            step_velocity: V4::splat(c.step_velocity),
+            reduced_mass: F4::splat(c.reduced_mass),
+            new_contact: M4::splat(c.new_contact),
+            prepaid: F4::splat(c.prepaid),
+        };
+        let mut xi = V4::splat(*spring);
+        let out = self.evaluate4(&lanes, &mut xi, dt);
+        *spring = xi.lane(0);
+        ContactOutput {
+            force: out.force.lane(0),
+            normal_force: out.normal_force.0[0],
+            collisional_power: out.collisional_power.0[0],
+            sliding_power: out.sliding_power.0[0],
+            elastic_energy: out.elastic_energy.0[0],
+            sliding: out.sliding.0[0],
+            prepay_next: out.prepay_next.0[0],
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -126,38 +182,37 @@ pub fn damping_per_sqrt_mass(stiffness: f64, restitution: f64) -> f64 {
     2.0 * stiffness.sqrt() * (-ln_e) / (PI * PI + ln_e * ln_e).sqrt()
 }
 
-/// `(weight of this step's damping, part of it prepaid for the next step)`.
-#[inline]
-fn damping_window(overlap: f64, vn: f64, new_contact: bool, prepaid: f64, dt: f64) -> (f64, f64) {
-    let natural = if new_contact && vn < 0.0 {
-        (0.5 - overlap / (vn * dt)).min(1.5)
-    } else if vn > 0.0 && overlap < vn * dt {
-        0.5 + overlap / (vn * dt)
-    } else {
-        1.0
-    };
-    let weight = (natural - prepaid).max(0.0);
-    (
-        weight,
-        if new_contact {
-            0.0
-        } else {
-            (natural - 1.0).max(0.0)
-        },
-    )
+/// `(weight of this step's damping, part of it prepaid for the next step)`:
+/// at the onset `min(1/2 + delta/(|v_n| dt), 3/2)`; when the contact opens
+/// before the next evaluation (`0 < delta < v_n dt`) `1/2 + delta/(v_n dt)`,
+/// the part beyond 1 prepaid; otherwise 1; less what was prepaid.
+#[inline(always)]
+fn damping_window(overlap: F4, vn: F4, new_contact: M4, prepaid: F4, dt: f64) -> (F4, F4) {
+    let zero = F4::splat(0.0);
+    let vdt = vn * dt;
+    let q = overlap / vdt;
+    let onset = new_contact & vn.lt(zero);
+    let opening = vn.gt(zero) & overlap.lt(vdt);
+    let natural = onset.select(
+        (0.5 - q).min(F4::splat(1.5)),
+        opening.select(0.5 + q, F4::splat(1.0)),
+    );
+    let weight = (natural - prepaid).max(zero);
+    (weight, new_contact.select(zero, (natural - 1.0).max(zero)))
 }
 
 impl ContactLaw for LinearSpringDashpot {
-    #[inline]
-    fn evaluate(&self, c: &ContactInput, spring: &mut DVec3, dt: f64) -> ContactOutput {
+    #[inline(always)]
+    fn evaluate4(&self, c: &ContactLanes, spring: &mut V4, dt: f64) -> OutputLanes {
+        let zero = F4::splat(0.0);
         let n = c.normal;
         let vn = c.velocity.dot(n);
         let (weight, prepay_next) = damping_window(c.overlap, vn, c.new_contact, c.prepaid, dt);
-        let b = self.damping(c.reduced_mass) * weight;
+        let b = (self.damping_per_sqrt_mass * c.reduced_mass.sqrt()) * weight;
         let elastic = self.normal_stiffness * c.overlap;
         let mut fn_mag = elastic - b * vn;
-        if self.clip_tensile && fn_mag < 0.0 {
-            fn_mag = 0.0;
+        if self.clip_tensile {
+            fn_mag = fn_mag.lt(zero).select(zero, fn_mag);
         }
         let collisional_power = (elastic - fn_mag) * vn;
 
@@ -165,32 +220,25 @@ impl ContactLaw for LinearSpringDashpot {
         let old_len2 = spring.length_squared();
         let mut xi = *spring - spring.dot(n) * n;
         let proj_len2 = xi.length_squared();
-        if proj_len2 > 0.0 {
-            xi *= (old_len2 / proj_len2).sqrt();
-        }
+        xi = proj_len2
+            .gt(zero)
+            .select_v((old_len2 / proj_len2).sqrt() * xi, xi);
         let rotated = xi;
         let vt = c.step_velocity - c.step_velocity.dot(n) * n;
-        xi -= self.tangential_stiffness * dt * vt;
+        xi = xi - F4::splat(self.tangential_stiffness * dt) * vt;
         let cap = self.friction * fn_mag.abs();
         let trial2 = xi.length_squared();
-        let (sliding, sliding_power) = if trial2 > cap * cap {
-            let scale = if trial2 > 0.0 {
-                cap / trial2.sqrt()
-            } else {
-                0.0
-            };
-            xi *= scale;
-            // Work of the (midpoint) spring force on the slip, minus the
-            // change of the spring energy: mu |F_n| |v_t| in steady sliding.
-            let work = -0.5 * (rotated + xi).dot(vt);
-            let stored = (xi.length_squared() - rotated.length_squared())
-                / (2.0 * self.tangential_stiffness * dt);
-            (true, work - stored)
-        } else {
-            (false, 0.0)
-        };
+        let sliding = trial2.gt(cap * cap);
+        let scale = trial2.gt(zero).select(cap / trial2.sqrt(), zero);
+        xi = sliding.select_v(scale * xi, xi);
+        // Work of the (midpoint) spring force on the slip, minus the change
+        // of the spring energy: mu |F_n| |v_t| in steady sliding.
+        let work = -0.5 * (rotated + xi).dot(vt);
+        let stored = (xi.length_squared() - rotated.length_squared())
+            / (2.0 * self.tangential_stiffness * dt);
+        let sliding_power = sliding.select(work - stored, zero);
         *spring = xi;
-        ContactOutput {
+        OutputLanes {
             force: fn_mag * n + xi,
             normal_force: fn_mag,
             collisional_power,

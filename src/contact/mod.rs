@@ -3,9 +3,11 @@
 
 pub mod forces;
 pub mod history;
+pub mod kernel;
 pub mod law;
 pub mod pair;
 
 pub use forces::{compute_forces, ContactSums};
+pub use kernel::Measure;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};
 pub use pair::Pair;

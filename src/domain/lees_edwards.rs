@@ -7,6 +7,7 @@
 //! pressure control. This is the only place that knows about boundaries:
 //! [`LeesEdwardsBox::minimum_image`] and [`LeesEdwardsBox::wrap`].
 
+use crate::lanes::{F4, V4, W};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -52,6 +53,28 @@ impl LeesEdwardsBox {
         dr.x -= self.lx * nearest_multiple(dr.x, self.lx);
         dr.z -= self.lz * nearest_multiple(dr.z, self.lz);
         (dr, ny as i32)
+    }
+
+    /// [`LeesEdwardsBox::minimum_image`] of four vectors (the same bits,
+    /// lane by lane); `n_y` as a float.
+    #[inline(always)]
+    pub fn minimum_image4(&self, mut dr: V4) -> (V4, F4) {
+        let ny = nearest_multiple4(dr.y, self.ly);
+        dr.y = dr.y - ny * self.ly;
+        dr.x = dr.x - ny * self.offset;
+        dr.x = dr.x - self.lx * nearest_multiple4(dr.x, self.lx);
+        dr.z = dr.z - self.lz * nearest_multiple4(dr.z, self.lz);
+        (dr, ny)
+    }
+
+    /// [`LeesEdwardsBox::image_velocity`] of four velocities.
+    #[inline(always)]
+    pub fn image_velocity4(&self, v: V4, ny: F4) -> V4 {
+        V4 {
+            x: v.x + ny * self.shear_rate * self.ly,
+            y: v.y + 0.0,
+            z: v.z + 0.0,
+        }
     }
 
     /// Velocity of the `n_y` image of a particle moving at `v`.
@@ -116,6 +139,32 @@ fn nearest_multiple(x: f64, l: f64) -> f64 {
     } else {
         (x / l).round()
     }
+}
+
+/// [`nearest_multiple`] of four values: the comparisons in lanes, the
+/// library `round` only for a lane outside `[-3l/2, 3l/2)` (never for the
+/// difference of two wrapped coordinates along y and z).
+#[inline(always)]
+fn nearest_multiple4(x: F4, l: f64) -> F4 {
+    let h = 0.5 * l;
+    let (lo, hi) = (F4::splat(-h), F4::splat(h));
+    let (lo3, hi3) = (F4::splat(-3.0 * h), F4::splat(3.0 * h));
+    let zero_ = x.ge(lo) & x.lt(hi);
+    let one = x.ge(hi) & x.lt(hi3);
+    let minus_one = x.lt(lo) & x.ge(lo3);
+    let mut m = one.select(
+        F4::splat(1.0),
+        minus_one.select(F4::splat(-1.0), F4::splat(0.0)),
+    );
+    let inside = zero_ | one | minus_one;
+    if !inside.all() {
+        for k in 0..W {
+            if !inside.0[k] {
+                m.0[k] = (x.0[k] / l).round();
+            }
+        }
+    }
+    m
 }
 
 /// `floor(x / l)`, by comparisons when `-l <= x < 2 l` (a coordinate after

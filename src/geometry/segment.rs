@@ -14,6 +14,7 @@
 //!    from it and clamped, and `s` recomputed from the clamped `t` (exact for
 //!    this convex quadratic on a rectangle).
 
+use crate::lanes::{F4, M4, V4};
 use glam::DVec3;
 
 /// Below this value of `1 - (e1.e2)^2` (angle ~1e-4 rad) segments are
@@ -87,6 +88,48 @@ pub fn closest_points(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> Close
     }
 }
 
+/// [`closest_points`] of four segment pairs, branch-free: every case of
+/// the scalar routine is computed in lanes and the scalar's choice selected
+/// per lane, so each lane gives the scalar's bits. Returns `(s, t)`.
+#[inline(always)]
+pub fn closest_points4(r: V4, e1: V4, h1: F4, e2: V4, h2: F4) -> (F4, F4) {
+    let zero = F4::splat(0.0);
+    let clamp4 = |x: F4, h: F4| x.max(-h).min(h);
+    let b = e1.dot(e2);
+    let d = e1.dot(r);
+    let e = e2.dot(r);
+    let denom = 1.0 - b * b;
+    // (Nearly) parallel: the midpoint of the overlap of the projections.
+    let lo = (-d - h2).max(-h1);
+    let hi = (-d + h2).min(h1);
+    let s_par = lo
+        .le(hi)
+        .select(0.5 * (lo + hi), (-d).gt(zero).select(h1, -h1));
+    let t_par = clamp4(e + b * s_par, h2);
+    // General: clamp s, then t, then s again from the clamped t.
+    let s_free = clamp4((b * e - d) / denom, h1);
+    let t_free = e + b * s_free;
+    let below = t_free.lt(-h2);
+    let above = t_free.gt(h2);
+    let s_gen = below.select(
+        clamp4(-h2 * b - d, h1),
+        above.select(clamp4(h2 * b - d, h1), s_free),
+    );
+    let t_gen = below.select(-h2, above.select(h2, t_free));
+    let parallel = denom.lt(F4::splat(PARALLEL_EPS));
+    let (point1, point2) = (h1.0.map(|h| h == 0.0), h2.0.map(|h| h == 0.0));
+    let (point1, point2) = (M4(point1), M4(point2));
+    let s = point1.select(
+        zero,
+        point2.select(clamp4(-d, h1), parallel.select(s_par, s_gen)),
+    );
+    let t = point1.select(
+        clamp4(e, h2),
+        point2.select(zero, parallel.select(t_par, t_gen)),
+    );
+    (s, t)
+}
+
 impl ClosestPoints {
     /// The vector `p1 - p2` between the closest points.
     #[inline]
@@ -99,6 +142,43 @@ impl ClosestPoints {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn four_lanes_give_the_scalar_bits(
+            v in proptest::collection::vec(-2.0f64..2.0, 40),
+            kinds in proptest::collection::vec(0u8..5, 4),
+        ) {
+            let unit = |k: usize| DVec3::new(v[k], v[k + 1], v[k + 2]).normalize_or(DVec3::Z);
+            let mut args = Vec::new();
+            for lane in 0..4 {
+                let o = 10 * lane;
+                let r = DVec3::new(v[o], v[o + 1], v[o + 2]);
+                let e1 = unit(o + 3);
+                // Points, parallel and nearly parallel axes, general pairs.
+                let e2 = match kinds[lane] {
+                    1 => e1,
+                    2 => (e1 + 1e-6 * unit(o + 6)).normalize(),
+                    _ => unit(o + 6),
+                };
+                let h1 = if kinds[lane] == 3 { 0.0 } else { v[o + 9].abs() };
+                let h2 = if kinds[lane] == 4 { 0.0 } else { v[(o + 13) % 40].abs() };
+                args.push((r, e1, h1, e2, h2));
+            }
+            let (s, t) = closest_points4(
+                V4::from_fn(|k| args[k].0),
+                V4::from_fn(|k| args[k].1),
+                F4::from_fn(|k| args[k].2),
+                V4::from_fn(|k| args[k].3),
+                F4::from_fn(|k| args[k].4),
+            );
+            for (k, &(r, e1, h1, e2, h2)) in args.iter().enumerate() {
+                let c = closest_points(r, e1, h1, e2, h2);
+                prop_assert_eq!(s.0[k].to_bits(), c.s.to_bits());
+                prop_assert_eq!(t.0[k].to_bits(), c.t.to_bits());
+            }
+        }
+    }
 
     fn dist(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> f64 {
         closest_points(r, e1, h1, e2, h2)

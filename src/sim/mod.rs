@@ -24,7 +24,7 @@
 pub mod timers;
 
 use crate::contact::forces::ForceScratch;
-use crate::contact::{compute_forces, ContactSums, LinearSpringDashpot};
+use crate::contact::{compute_forces, ContactSums, LinearSpringDashpot, Measure};
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::integrate;
@@ -110,6 +110,7 @@ impl Simulation {
             &sim.domain,
             sim.dt,
             0.0,
+            Measure::Full,
             &mut sim.scratch_pairs,
         );
         sim.measure();
@@ -157,6 +158,7 @@ impl Simulation {
             &self.domain,
             dt,
             0.5 * dt,
+            Measure::Full,
             &mut self.scratch_pairs,
         );
         lap.lap(&mut self.timers.forces);

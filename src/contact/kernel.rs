@@ -1,0 +1,372 @@
+//! The pair kernel: geometry and contact law of the listed pairs, four
+//! pairs at a time in SIMD lanes (`crate::lanes`).
+//!
+//! The list is walked in batches of [`BATCH`] pairs, each in two phases:
+//! 1. **geometry** of every pair, four per lane group: minimum image, the
+//!    closest points of the axes (skipped when every grain is a sphere),
+//!    the squared distance. Pairs apart get their record cleared; touching
+//!    ones are appended, in list order, to a small structure-of-arrays
+//!    buffer;
+//! 2. **law** of the touching pairs, four per lane group: normal, lever
+//!    arms, relative velocities, the contact law, forces and torques. Then
+//!    lane by lane, in list order: the pair record, the contact sums and
+//!    the hand-over of the forces to the caller.
+//!
+//! Branches of the scalar formulas are computed in every lane and selected,
+//! with the same IEEE operations in the same order, so the kernel gives the
+//! bits of the scalar formulas (`geometry::closest_points`,
+//! `LeesEdwardsBox::minimum_image`, `ContactLaw::evaluate`), whatever the
+//! instruction set. [`evaluate_pairs`] runs an AVX2 instance of the same
+//! code where the processor has AVX2 (one 256-bit register per lane group),
+//! and the baseline (SSE2) instance elsewhere: the results are the same.
+
+use super::forces::{ContactSums, Predicted};
+use super::law::{ContactLanes, ContactLaw};
+use super::pair::{Pair, SLIDING, TOUCHING};
+use crate::domain::LeesEdwardsBox;
+use crate::geometry::segment::closest_points4;
+use crate::lanes::{F4, M4, V4, W};
+use crate::particles::Particles;
+use glam::DVec3;
+
+/// Pairs per batch of the two phases.
+pub const BATCH: usize = 32;
+
+/// The particle arrays the pair loop reads.
+pub struct PairView<'a> {
+    pub pos: &'a [DVec3],
+    pub vel: &'a [DVec3],
+    pub omega: &'a [DVec3],
+    pub axis: &'a [DVec3],
+    pub radius: &'a [f64],
+    pub half_length: &'a [f64],
+    pub mass: &'a [f64],
+    /// Every grain is a sphere (`h = 0`): the closest points are the centres.
+    pub spheres: bool,
+}
+
+impl<'a> PairView<'a> {
+    pub fn of(p: &'a Particles, spheres: bool) -> Self {
+        Self {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            axis: &p.axis,
+            radius: &p.radius,
+            half_length: &p.half_length,
+            mass: &p.mass,
+            spheres,
+        }
+    }
+}
+
+/// What a step measures beyond the forces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Measure {
+    /// Everything in [`ContactSums`] and the per-pair power (steps that an
+    /// observer samples).
+    Full,
+    /// What the step itself needs: `virial[1][1]` (the barostat's `p_yy`),
+    /// the contact count and the largest overlap (the blow-up check).
+    Minimal,
+}
+
+/// The touching pairs of one batch between the two phases, in list order.
+struct Touching {
+    len: usize,
+    /// Position in the batch.
+    at: [usize; BATCH],
+    dr: [[f64; BATCH]; 3],
+    sep: [[f64; BATCH]; 3],
+    t: [f64; BATCH],
+    ny: [f64; BATCH],
+}
+
+impl Touching {
+    fn new() -> Self {
+        Touching {
+            len: 0,
+            at: [0; BATCH],
+            dr: [[0.0; BATCH]; 3],
+            sep: [[0.0; BATCH]; 3],
+            t: [0.0; BATCH],
+            ny: [0.0; BATCH],
+        }
+    }
+
+    #[inline(always)]
+    fn load3(a: &[[f64; BATCH]; 3], g: usize) -> V4 {
+        V4 {
+            x: F4::from_fn(|k| a[0][g + k]),
+            y: F4::from_fn(|k| a[1][g + k]),
+            z: F4::from_fn(|k| a[2][g + k]),
+        }
+    }
+}
+
+/// Evaluate `pairs` in order (see the module documentation), calling
+/// `add(particle, force, torque)` for `i`, then `j`, of every touching
+/// pair in list order.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_pairs<L: ContactLaw>(
+    law: &L,
+    p: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    measure: Measure,
+    pairs: &mut [Pair],
+    sums: &mut ContactSums,
+    add: impl FnMut(usize, DVec3, DVec3),
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2 (checked just above).
+        unsafe {
+            return evaluate_pairs_avx2(law, p, predicted, domain, dt, measure, pairs, sums, add);
+        }
+    }
+    evaluate_pairs_lanes(law, p, predicted, domain, dt, measure, pairs, sums, add)
+}
+
+/// [`evaluate_pairs_lanes`] compiled for AVX2 (no FMA: the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn evaluate_pairs_avx2<L: ContactLaw>(
+    law: &L,
+    p: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    measure: Measure,
+    pairs: &mut [Pair],
+    sums: &mut ContactSums,
+    add: impl FnMut(usize, DVec3, DVec3),
+) {
+    evaluate_pairs_lanes(law, p, predicted, domain, dt, measure, pairs, sums, add)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn evaluate_pairs_lanes<L: ContactLaw>(
+    law: &L,
+    p: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    measure: Measure,
+    pairs: &mut [Pair],
+    sums: &mut ContactSums,
+    mut add: impl FnMut(usize, DVec3, DVec3),
+) {
+    let mut touching = Touching::new();
+    for batch in pairs.chunks_mut(BATCH) {
+        touching.len = 0;
+        if p.spheres {
+            geometry::<true>(p, domain, batch, &mut touching);
+        } else {
+            geometry::<false>(p, domain, batch, &mut touching);
+        }
+        law_phase(
+            law, p, predicted, domain, dt, measure, batch, &touching, sums, &mut add,
+        );
+    }
+}
+
+/// Indices of lane group `g` (lanes past `len` repeat the first pair).
+#[inline(always)]
+fn group_indices(len: usize, g: usize, index: impl Fn(usize) -> usize) -> [usize; W] {
+    let first = index(g);
+    [0, 1, 2, 3].map(|k| if g + k < len { index(g + k) } else { first })
+}
+
+/// Phase 1: the geometry of every pair of the batch.
+#[inline(always)]
+fn geometry<const SPHERES: bool>(
+    p: &PairView,
+    domain: &LeesEdwardsBox,
+    batch: &mut [Pair],
+    out: &mut Touching,
+) {
+    let len = batch.len();
+    for g in (0..len).step_by(W) {
+        let i = group_indices(len, g, |k| batch[k].i as usize);
+        let j = group_indices(len, g, |k| batch[k].j as usize);
+        let (dr, ny) = domain.minimum_image4(V4::gather(p.pos, i) - V4::gather(p.pos, j));
+        let (ri, rj) = (
+            F4::from_fn(|k| p.radius[i[k]]),
+            F4::from_fn(|k| p.radius[j[k]]),
+        );
+        let (sep, t) = if SPHERES {
+            // s = t = 0 (to the sign of a zero): the centres.
+            (dr, F4::splat(0.0))
+        } else {
+            let (ei, ej) = (V4::gather(p.axis, i), V4::gather(p.axis, j));
+            let (hi, hj) = (
+                F4::from_fn(|k| p.half_length[i[k]]),
+                F4::from_fn(|k| p.half_length[j[k]]),
+            );
+            let (s, t) = closest_points4(dr, ei, hi, ej, hj);
+            (dr + s * ei - t * ej, t)
+        };
+        let reach = ri + rj;
+        let apart = sep.length_squared().ge(reach * reach);
+        for k in 0..W.min(len - g) {
+            let pair = &mut batch[g + k];
+            if apart.0[k] {
+                // Apart: clear the record once, then leave its cache line clean.
+                if pair.flags != 0 || pair.prepaid != 0.0 {
+                    pair.flags = 0;
+                    pair.prepaid = 0.0;
+                    pair.power = 0.0;
+                    pair.spring = DVec3::ZERO;
+                    pair.force = DVec3::ZERO;
+                }
+            } else {
+                let n = out.len;
+                out.at[n] = g + k;
+                for (a, v) in [(0, dr.x), (1, dr.y), (2, dr.z)] {
+                    out.dr[a][n] = v.0[k];
+                }
+                for (a, v) in [(0, sep.x), (1, sep.y), (2, sep.z)] {
+                    out.sep[a][n] = v.0[k];
+                }
+                out.t[n] = t.0[k];
+                out.ny[n] = ny.0[k];
+                out.len += 1;
+            }
+        }
+    }
+}
+
+/// Phase 2: the contact law of the touching pairs of the batch.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn law_phase<L: ContactLaw>(
+    law: &L,
+    p: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    measure: Measure,
+    batch: &mut [Pair],
+    tb: &Touching,
+    sums: &mut ContactSums,
+    add: &mut impl FnMut(usize, DVec3, DVec3),
+) {
+    let len = tb.len;
+    for g in (0..len).step_by(W) {
+        let at = group_indices(len, g, |k| tb.at[k]);
+        let i = at.map(|a| batch[a].i as usize);
+        let j = at.map(|a| batch[a].j as usize);
+        // Lanes past `len` repeat lane 0's pair: computed, never stored.
+        let lane = |a: &[f64; BATCH]| F4::from_fn(|k| a[if g + k < len { g + k } else { g }]);
+        let pad3 = |a: &[[f64; BATCH]; 3]| {
+            if g + W <= len {
+                Touching::load3(a, g)
+            } else {
+                V4 {
+                    x: lane(&a[0]),
+                    y: lane(&a[1]),
+                    z: lane(&a[2]),
+                }
+            }
+        };
+        let (dr, sep, t, ny) = (pad3(&tb.dr), pad3(&tb.sep), lane(&tb.t), lane(&tb.ny));
+        let (ri, rj) = (
+            F4::from_fn(|k| p.radius[i[k]]),
+            F4::from_fn(|k| p.radius[j[k]]),
+        );
+        let reach = ri + rj;
+        let dist = sep.length_squared().sqrt();
+        let mut normal = sep / dist;
+        let degenerate = !dist.gt(1e-12 * reach);
+        if degenerate.any() {
+            for k in 0..W {
+                if degenerate.0[k] {
+                    let n = degenerate_normal(p.axis[i[k]], p.axis[j[k]]);
+                    (normal.x.0[k], normal.y.0[k], normal.z.0[k]) = (n.x, n.y, n.z);
+                }
+            }
+        }
+        let overlap = reach - dist;
+        // Contact point, relative to the centre of i: p_j + (R_j - delta/2) n.
+        let arm_i = if p.spheres {
+            -dr + (rj - 0.5 * overlap) * normal
+        } else {
+            -dr + t * V4::gather(p.axis, j) + (rj - 0.5 * overlap) * normal
+        };
+        let arm_j = arm_i + dr;
+        let pv = |idx: [usize; W]| V4::from_fn(|k| predicted[idx[k]].velocity);
+        let pw = |idx: [usize; W]| V4::from_fn(|k| predicted[idx[k]].omega);
+        let vi = pv(i) + pw(i).cross(arm_i);
+        let vj = domain.image_velocity4(pv(j), ny) + pw(j).cross(arm_j);
+        let step_vi = V4::gather(p.vel, i) + V4::gather(p.omega, i).cross(arm_i);
+        let step_vj =
+            domain.image_velocity4(V4::gather(p.vel, j), ny) + V4::gather(p.omega, j).cross(arm_j);
+        let (mi, mj) = (F4::from_fn(|k| p.mass[i[k]]), F4::from_fn(|k| p.mass[j[k]]));
+        let mut spring = V4::from_fn(|k| batch[at[k]].spring);
+        let input = ContactLanes {
+            overlap,
+            normal,
+            velocity: vi - vj,
+            step_velocity: step_vi - step_vj,
+            reduced_mass: mi * mj / (mi + mj),
+            new_contact: M4(at.map(|a| !batch[a].touching())),
+            prepaid: F4::from_fn(|k| batch[at[k]].prepaid),
+        };
+        let out = law.evaluate4(&input, &mut spring, dt);
+        let relative_overlap = overlap / (2.0 * ri.min(rj));
+        let f = out.force;
+        let torque_i = arm_i.cross(f);
+        let torque_j = -arm_j.cross(f);
+        let power = out.collisional_power + out.sliding_power;
+        for k in 0..W.min(len - g) {
+            let pair = &mut batch[at[k]];
+            let force = f.lane(k);
+            pair.spring = spring.lane(k);
+            pair.force = force;
+            pair.prepaid = out.prepay_next.0[k];
+            pair.arm_i = arm_i.lane(k);
+            pair.arm_j = arm_j.lane(k);
+            pair.flags = TOUCHING | if out.sliding.0[k] { SLIDING } else { 0 };
+            let l = dr.lane(k).to_array();
+            if measure == Measure::Full {
+                pair.power = power.0[k] as f32;
+                let f = force.to_array();
+                for a in 0..3 {
+                    for b in 0..3 {
+                        sums.virial[a][b] += l[a] * f[b];
+                    }
+                }
+                sums.collisional_power += out.collisional_power.0[k];
+                sums.sliding_power += out.sliding_power.0[k];
+                sums.elastic_energy += out.elastic_energy.0[k];
+                sums.sliding += out.sliding.0[k] as u64;
+            } else {
+                sums.virial[1][1] += l[1] * force.y;
+            }
+            sums.contacts += 1;
+            if relative_overlap.0[k] > sums.max_overlap {
+                sums.max_overlap = relative_overlap.0[k];
+                sums.max_overlap_key = pair.key;
+            }
+            add(i[k], force, torque_i.lane(k));
+            add(j[k], -force, torque_j.lane(k));
+        }
+    }
+}
+
+/// The normal of a pair whose axes intersect (distance ~0): any direction
+/// normal to both axes.
+#[cold]
+fn degenerate_normal(ei: DVec3, ej: DVec3) -> DVec3 {
+    let c = ei.cross(ej);
+    if c.length_squared() > 1e-24 {
+        c.normalize()
+    } else {
+        ei.any_orthonormal_vector()
+    }
+}
