@@ -8,6 +8,7 @@
 //! be written as a LAMMPS data file (spheres only) for `bench/lammps/`.
 
 use crate::config::Config;
+use crate::contact::Measure;
 use crate::error::RunError;
 use crate::prepare;
 use crate::sim::timers::StageTimers;
@@ -66,13 +67,18 @@ pub struct Report {
     pub resident_bytes_per_particle: Option<f64>,
 }
 
-/// Time `steps` steps of `sim`.
-pub fn time(sim: &mut Simulation, steps: u64) -> Result<Report, RunError> {
+/// Time `steps` steps of `sim`, every `measure_every`-th measured in full
+/// (as a run's steps are: `output.measure_every_steps`).
+pub fn time(sim: &mut Simulation, steps: u64, measure_every: u64) -> Result<Report, RunError> {
     sim.timers = StageTimers::default();
     let builds = sim.neighbours.builds;
     let start = Instant::now();
-    for _ in 0..steps {
-        sim.step()?;
+    for k in 0..steps {
+        sim.step_measured(if k % measure_every.max(1) == 0 {
+            Measure::Full
+        } else {
+            Measure::Minimal
+        })?;
     }
     let seconds = start.elapsed().as_secs_f64();
     let n = sim.particles.len();

@@ -177,6 +177,13 @@ impl Neg for F4 {
     }
 }
 
+impl From<[bool; W]> for M4 {
+    #[inline(always)]
+    fn from(m: [bool; W]) -> M4 {
+        M4(m)
+    }
+}
+
 impl BitAnd for M4 {
     type Output = M4;
     #[inline(always)]

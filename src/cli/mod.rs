@@ -120,6 +120,11 @@ pub enum Command {
         /// Shear steps before timing.
         #[arg(long, default_value_t = 2000)]
         warmup: u64,
+        /// Measure in full every this many steps, as a run does
+        /// (`output.measure_every_steps`; 1: every step).
+        #[arg(long, default_value_t = crate::config::DEFAULT_MEASURE_EVERY_STEPS,
+              value_parser = clap::value_parser!(u64).range(1..))]
+        measure_every: u64,
         /// Worker threads (0: all cores).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -293,6 +298,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             inertial_number,
             steps,
             warmup,
+            measure_every,
             threads,
             repeats,
             json,
@@ -314,7 +320,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             bench(
                 &workload,
                 state,
-                steps,
+                (steps, measure_every),
                 repeats.max(1),
                 json,
                 lammps_data.as_deref(),
@@ -326,7 +332,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
 fn bench(
     workload: &crate::bench::Workload,
     state: Option<crate::Simulation>,
-    steps: u64,
+    (steps, measure_every): (u64, u64),
     repeats: usize,
     json: bool,
     lammps_data: Option<&Path>,
@@ -369,7 +375,7 @@ fn bench(
         }
         let mut reports = Vec::new();
         for _ in 0..repeats {
-            reports.push(crate::bench::time(&mut sim, steps).map_err(|e| miette!("{e}"))?);
+            reports.push(crate::bench::time(&mut sim, steps, measure_every).map_err(|e| miette!("{e}"))?);
         }
         reports.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
         let r = &reports[reports.len() / 2];

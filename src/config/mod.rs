@@ -167,10 +167,19 @@ impl Default for RunConfig {
     }
 }
 
+/// Default of `output.measure_every_steps`: 10 steps are a fifth of a
+/// collision time at the default `dt = t_c/50`, much shorter than the
+/// correlation time of the stress, so the rows' error bars are those of
+/// measuring every step (see `docs`/ARCHITECTURE: measurement on demand).
+pub const DEFAULT_MEASURE_EVERY_STEPS: u64 = 10;
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OutputConfig {
     pub sample_strain: f64,
+    /// Steps between the measured steps (stress tensor, powers, contacts)
+    /// that the time-series rows average; every row's own step is measured.
+    pub measure_every_steps: u64,
     /// How the start-up transient is found.
     pub transient: Transient,
     /// With `transient = "fixed"`: fraction of the run after which averages start.
@@ -183,6 +192,7 @@ impl Default for OutputConfig {
     fn default() -> Self {
         Self {
             sample_strain: 0.01,
+            measure_every_steps: DEFAULT_MEASURE_EVERY_STEPS,
             transient: Transient::Auto,
             average_from: 0.5,
             block_strain: 1.0,
@@ -344,6 +354,8 @@ pub struct Derived {
     pub dt: f64,
     /// Steps between time-series rows.
     pub sample_steps: u64,
+    /// Steps between measured steps (`output.measure_every_steps`).
+    pub measure_steps: u64,
     /// Total shear steps.
     pub shear_steps: u64,
     /// Steps between trajectory frames.
@@ -410,6 +422,7 @@ impl Config {
             collision_time,
             dt,
             sample_steps: ((self.output.sample_strain * steps_per_strain).round() as u64).max(1),
+            measure_steps: self.output.measure_every_steps,
             shear_steps: (self.run.strain * steps_per_strain).ceil() as u64,
             trajectory_steps: ((self.trajectory.every_strain * steps_per_strain).round() as u64)
                 .max(1),
@@ -629,6 +642,12 @@ impl Config {
             "output.sample_strain",
             o.sample_strain,
             "a positive strain interval",
+        )?;
+        check(
+            (1..=100_000).contains(&o.measure_every_steps),
+            "output.measure_every_steps",
+            o.measure_every_steps,
+            "1 (every step) <= steps <= 100000; 10 is the default",
         )?;
         check(
             o.average_from >= 0.0 && o.average_from < 1.0,

@@ -113,6 +113,11 @@ pub const DOCS: &[(&str, &str, &str)] = &[
     ),
     (
         "output",
+        "measure_every_steps",
+        "steps between the measured steps (stress, powers, contacts) that a row averages; 1 = every step",
+    ),
+    (
+        "output",
         "transient",
         "end of the start-up transient: \"auto\" (MSER-5 on mu, p_yy, phi, z, S) or \"fixed\" (average_from)",
     ),

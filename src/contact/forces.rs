@@ -178,8 +178,8 @@ impl Disjoint {
 /// new forces, and return the contact sums.
 ///
 /// With [`Measure::Minimal`] only what the step itself needs is summed
-/// (`virial[1][1]`, the contact count, the largest overlap; the other sums
-/// are zero) and the pairs' `power` is left as it was: the forces, torques
+/// (the diagonal of the virial, the contact count, the largest overlap;
+/// the other sums are zero) and the pairs' `power` is left as it was: the forces, torques
 /// and contact histories are the same bits either way.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_forces<L: ContactLaw>(

@@ -66,8 +66,9 @@ pub enum Measure {
     /// Everything in [`ContactSums`] and the per-pair power (steps that an
     /// observer samples).
     Full,
-    /// What the step itself needs: `virial[1][1]` (the barostat's `p_yy`),
-    /// the contact count and the largest overlap (the blow-up check).
+    /// What the step itself needs: the diagonal of the virial (the
+    /// barostat's pressure), the contact count and the largest overlap (the
+    /// blow-up check).
     Minimal,
 }
 
@@ -346,7 +347,10 @@ fn law_phase<L: ContactLaw>(
                 sums.elastic_energy += out.elastic_energy.0[k];
                 sums.sliding += out.sliding.0[k] as u64;
             } else {
-                sums.virial[1][1] += l[1] * force.y;
+                let f = force.to_array();
+                for a in 0..3 {
+                    sums.virial[a][a] += l[a] * f[a];
+                }
             }
             sums.contacts += 1;
             if relative_overlap.0[k] > sums.max_overlap {

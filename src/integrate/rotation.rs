@@ -9,6 +9,7 @@
 //! The map is exact, so energy and angular momentum of a free rod are
 //! conserved to rounding and the scheme is symplectic and time reversible.
 
+use crate::lanes::{F4, M4, V4, W};
 use glam::{DQuat, DVec3};
 
 /// Orientation after free rotation over `dt`, given the body axis
@@ -98,6 +99,164 @@ fn half_angle_sin_cos(a: f64) -> (f64, f64) {
                     * (1.0
                         - h2 * (1.0 / 30.0)
                             * (1.0 - h2 * (1.0 / 56.0) * (1.0 - h2 * (1.0 / 90.0)))));
+    (s, c)
+}
+
+/// Four unit quaternions in lanes (`crate::lanes`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Q4 {
+    pub x: F4,
+    pub y: F4,
+    pub z: F4,
+    pub w: F4,
+}
+
+impl Q4 {
+    #[inline(always)]
+    pub fn gather(q: &[DQuat]) -> Self {
+        Q4 {
+            x: F4::from_fn(|k| q[k].x),
+            y: F4::from_fn(|k| q[k].y),
+            z: F4::from_fn(|k| q[k].z),
+            w: F4::from_fn(|k| q[k].w),
+        }
+    }
+
+    #[inline(always)]
+    pub fn lane(&self, k: usize) -> DQuat {
+        DQuat::from_xyzw(self.x.0[k], self.y.0[k], self.z.0[k], self.w.0[k])
+    }
+
+    #[inline(always)]
+    fn set_lane(&mut self, k: usize, q: DQuat) {
+        (self.x.0[k], self.y.0[k], self.z.0[k], self.w.0[k]) = (q.x, q.y, q.z, q.w);
+    }
+
+    /// `self * rhs`, as `DQuat::mul_quat`.
+    #[inline(always)]
+    fn mul(self, r: Q4) -> Q4 {
+        let (x0, y0, z0, w0) = (self.x, self.y, self.z, self.w);
+        let (x1, y1, z1, w1) = (r.x, r.y, r.z, r.w);
+        Q4 {
+            x: w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+            y: w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+            z: w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
+            w: w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+        }
+    }
+
+    #[inline(always)]
+    fn select(m: M4, a: Q4, b: Q4) -> Q4 {
+        Q4 {
+            x: m.select(a.x, b.x),
+            y: m.select(a.y, b.y),
+            z: m.select(a.z, b.z),
+            w: m.select(a.w, b.w),
+        }
+    }
+}
+
+/// [`free_rotation`] of four particles (the same bits, lane by lane).
+#[inline(always)]
+pub fn free_rotation4(q: Q4, e: V4, l: V4, inv_perp: F4, inv_diff: F4, dt: f64) -> Q4 {
+    let spin = l.dot(e) * inv_diff;
+    let turned = rotation_by4((dt * inv_perp) * l).mul(q);
+    let spun = turned.mul(spin_about_z4(spin * dt));
+    renormalise4(Q4::select(spin.0.map(|s| s == 0.0).into(), turned, spun))
+}
+
+/// [`body_axis`] of four quaternions.
+#[inline(always)]
+pub fn body_axis4(q: Q4) -> V4 {
+    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
+    V4 {
+        x: 2.0 * (x * z + w * y),
+        y: 2.0 * (y * z - w * x),
+        z: 1.0 - 2.0 * (x * x + y * y),
+    }
+}
+
+#[inline(always)]
+fn renormalise4(q: Q4) -> Q4 {
+    let n2 = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+    let f = 1.5 - 0.5 * n2;
+    let mut r = Q4 {
+        x: q.x * f,
+        y: q.y * f,
+        z: q.z * f,
+        w: q.w * f,
+    };
+    let near = (n2 - 1.0).abs().lt(F4::splat(1e-8));
+    if !near.all() {
+        for k in 0..W {
+            if !near.0[k] {
+                r.set_lane(k, q.lane(k).normalize());
+            }
+        }
+    }
+    r
+}
+
+#[inline(always)]
+fn rotation_by4(v: V4) -> Q4 {
+    let angle2 = v.length_squared();
+    let angle = angle2.sqrt();
+    let (s, c) = half_angle_sin_cos4(angle);
+    let k = s / angle;
+    let turn = Q4 {
+        x: v.x * k,
+        y: v.y * k,
+        z: v.z * k,
+        w: c,
+    };
+    let (zero, one) = (F4::splat(0.0), F4::splat(1.0));
+    let identity = Q4 {
+        x: zero,
+        y: zero,
+        z: zero,
+        w: one,
+    };
+    Q4::select(angle2.0.map(|a| a == 0.0).into(), identity, turn)
+}
+
+#[inline(always)]
+fn spin_about_z4(angle: F4) -> Q4 {
+    let (s, c) = half_angle_sin_cos4(angle.abs());
+    let zero = F4::splat(0.0);
+    Q4 {
+        x: zero,
+        y: zero,
+        z: F4::from_fn(|k| s.0[k].copysign(angle.0[k])),
+        w: c,
+    }
+}
+
+/// [`half_angle_sin_cos`] of four angles: the polynomials in lanes, the
+/// library `sin_cos` for a lane at or above 0.1 rad.
+#[inline(always)]
+fn half_angle_sin_cos4(a: F4) -> (F4, F4) {
+    let h = 0.5 * a;
+    let h2 = h * h;
+    let mut s = h
+        * (1.0
+            - h2 * (1.0 / 6.0)
+                * (1.0
+                    - h2 * (1.0 / 20.0) * (1.0 - h2 * (1.0 / 42.0) * (1.0 - h2 * (1.0 / 72.0)))));
+    let mut c = 1.0
+        - h2 * 0.5
+            * (1.0
+                - h2 * (1.0 / 12.0)
+                    * (1.0
+                        - h2 * (1.0 / 30.0)
+                            * (1.0 - h2 * (1.0 / 56.0) * (1.0 - h2 * (1.0 / 90.0)))));
+    let large = a.ge(F4::splat(0.1));
+    if large.any() {
+        for k in 0..W {
+            if large.0[k] {
+                (s.0[k], c.0[k]) = (0.5 * a.0[k]).sin_cos();
+            }
+        }
+    }
     (s, c)
 }
 

@@ -17,10 +17,12 @@ const CHUNK: usize = 1024;
 
 /// `sum_i m_i v*_a v*_b` and the translational and rotational kinetic
 /// energies (translational relative to the mean flow), summed in fixed
-/// chunks so the result does not depend on the thread count.
+/// chunks so the result does not depend on the thread count. Without
+/// `full`, only the diagonal (the same bits) and no rotational energy.
 pub fn kinetic_tensor(
     p: &Particles,
     domain: &LeesEdwardsBox,
+    full: bool,
     partial: &mut Vec<(Tensor, f64)>,
 ) -> (Tensor, f64) {
     let n = p.len();
@@ -33,6 +35,12 @@ pub fn kinetic_tensor(
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                 let v = (p.vel[i] - domain.streaming_velocity(p.pos[i])).to_array();
                 let m = p.mass[i];
+                if !full {
+                    for a in 0..3 {
+                        t[a][a] += m * v[a] * v[a];
+                    }
+                    continue;
+                }
                 for a in 0..3 {
                     for b in 0..3 {
                         t[a][b] += m * v[a] * v[b];

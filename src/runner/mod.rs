@@ -16,6 +16,7 @@
 pub mod state;
 
 use crate::config::{overrides, template, Config};
+use crate::contact::Measure;
 use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
 use crate::io::gsd::GsdWriter;
@@ -245,6 +246,7 @@ pub const RESUMABLE_KEYS: &[&str] = &[
     "run.steps_per_collision",
     "run.max_overlap",
     "output.sample_strain",
+    "output.measure_every_steps",
     "output.transient",
     "output.average_from",
     "checkpoint.wall_minutes",
@@ -508,7 +510,13 @@ fn drive(
         match &mut state.phase {
             Phase::Finished => break,
             Phase::Compressing(compressor) => {
-                step(&mut state.sim, "preparation", &last_checkpoint, out)?;
+                step(
+                    &mut state.sim,
+                    Measure::Full,
+                    "preparation",
+                    &last_checkpoint,
+                    out,
+                )?;
                 let done = compressor
                     .after_step(&mut state.sim)
                     .map_err(|e| blow_up(e, "preparation", &last_checkpoint, out, state.sim.dt))?;
@@ -531,14 +539,23 @@ fn drive(
             }
             Phase::Shearing => {
                 let started = *shear_wall.get_or_insert((Instant::now(), state.sim.step));
-                step(&mut state.sim, "shear", &last_checkpoint, out)?;
+                let schedule = state.schedule.expect("shearing has a schedule");
+                // Observers see only the measured steps (every row's among them).
+                let measured = schedule.measured(state.sim.step + 1);
+                let measure = if measured {
+                    Measure::Full
+                } else {
+                    Measure::Minimal
+                };
+                step(&mut state.sim, measure, "shear", &last_checkpoint, out)?;
                 state.steps += 1;
                 let observing = Instant::now();
-                state.sampler.accumulate(&state.sim);
-                if let Some(o) = state.observers.as_mut() {
-                    o.observe(&state.sim);
+                if measured {
+                    state.sampler.accumulate(&state.sim);
+                    if let Some(o) = state.observers.as_mut() {
+                        o.observe(&state.sim);
+                    }
                 }
-                let schedule = state.schedule.expect("shearing has a schedule");
                 let s = state.sim.step;
                 if schedule.sample_due(s) {
                     state
@@ -673,12 +690,14 @@ fn drive(
 /// One step, with a blow-up turned into a diagnosis.
 fn step(
     sim: &mut Simulation,
+    measure: Measure,
     phase: &'static str,
     last: &Option<PathBuf>,
     out: &Path,
 ) -> Result<(), RunError> {
     let dt = sim.dt;
-    sim.step().map_err(|e| blow_up(e, phase, last, out, dt))
+    sim.step_measured(measure)
+        .map_err(|e| blow_up(e, phase, last, out, dt))
 }
 
 fn blow_up(

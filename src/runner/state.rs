@@ -27,6 +27,8 @@ pub struct Schedule {
     /// Step from which the intervals are counted.
     pub start: u64,
     pub sample_steps: u64,
+    /// Steps between measured steps (every row's step is one too).
+    pub measure_steps: u64,
     pub trajectory_steps: u64,
     /// Last step of the run.
     pub end: u64,
@@ -42,6 +44,7 @@ impl Schedule {
         Schedule {
             start: sim.step,
             sample_steps: d.sample_steps,
+            measure_steps: d.measure_steps,
             trajectory_steps: d.trajectory_steps,
             end: sim.step + left.max(0.0) as u64,
         }
@@ -49,6 +52,12 @@ impl Schedule {
 
     pub fn sample_due(&self, step: u64) -> bool {
         (step - self.start) % self.sample_steps == 0 || step >= self.end
+    }
+
+    /// Whether `step` is measured in full (stress tensor, powers, contact
+    /// sums): every `measure_steps`, and every row's step.
+    pub fn measured(&self, step: u64) -> bool {
+        (step - self.start) % self.measure_steps == 0 || self.sample_due(step)
     }
 
     pub fn frame_due(&self, step: u64) -> bool {

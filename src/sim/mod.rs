@@ -117,8 +117,20 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Advance by one time step.
+    /// Advance by one time step, measuring everything
+    /// ([`Simulation::step_measured`] with [`Measure::Full`]).
     pub fn step(&mut self) -> Result<(), SimError> {
+        self.step_measured(Measure::Full)
+    }
+
+    /// Advance by one time step. With [`Measure::Minimal`] the step sums
+    /// only what it needs itself: the diagonal of the contact virial and of
+    /// the kinetic tensor (the barostat's pressure), the contact count and
+    /// the largest overlap; the other entries of [`Simulation::contacts`]
+    /// and [`Simulation::kinetic`] are zero and
+    /// [`Simulation::rotational_energy`] is left as it was. The motion is
+    /// the same bits either way: only observers read what is skipped.
+    pub fn step_measured(&mut self, measure: Measure) -> Result<(), SimError> {
         let dt = self.dt;
         let mut lap = Lap::start();
         // The offset moves first: particles crossing the sheared boundary
@@ -158,7 +170,7 @@ impl Simulation {
             &self.domain,
             dt,
             0.5 * dt,
-            Measure::Full,
+            measure,
             &mut self.scratch_pairs,
         );
         lap.lap(&mut self.timers.forces);
@@ -166,7 +178,7 @@ impl Simulation {
             return Err(self.overlap_error());
         }
 
-        self.measure();
+        self.measure_kinetic(measure);
         self.step += 1;
         self.time += dt;
         lap.lap(&mut self.timers.measurement);
@@ -208,9 +220,21 @@ impl Simulation {
     }
 
     fn measure(&mut self) {
-        let (k, erot) = kinetic_tensor(&self.particles, &self.domain, &mut self.scratch_kinetic);
+        self.measure_kinetic(Measure::Full);
+    }
+
+    fn measure_kinetic(&mut self, measure: Measure) {
+        let full = measure == Measure::Full;
+        let (k, erot) = kinetic_tensor(
+            &self.particles,
+            &self.domain,
+            full,
+            &mut self.scratch_kinetic,
+        );
         self.kinetic = k;
-        self.rotational_energy = erot;
+        if full {
+            self.rotational_energy = erot;
+        }
     }
 
     /// Rescale the controlled box sides and positions by `exp(rate dt)`.
