@@ -1,13 +1,14 @@
-//! The same configuration and seed give byte-identical results with 1, 2
-//! and 3 threads (fixed-order reductions, no atomics; one thread takes the
+//! The same configuration and seed give byte-identical results with 1, 2,
+//! 3 and 4 threads (fixed-order reductions, no atomics; one thread takes the
 //! serial scatter path of the force kernel, more threads the gather), for
 //! rods and for spheres.
 
+use rodflow::contact::Measure;
 use rodflow::runner::{run, Silent};
 use rodflow::Config;
 
 #[test]
-fn one_two_and_three_threads_give_identical_timeseries() {
+fn one_to_four_threads_give_identical_timeseries() {
     for alpha in [2.0, 1.0] {
         same_for_all_threads(alpha);
     }
@@ -16,7 +17,7 @@ fn one_two_and_three_threads_give_identical_timeseries() {
 fn same_for_all_threads(alpha: f64) {
     let dir = tempfile::tempdir().unwrap();
     let mut outputs = Vec::new();
-    for threads in [1, 2, 3] {
+    for threads in [1, 2, 3, 4] {
         let cfg = Config::from_toml(&format!(
             "[particles]\ncount = 300\naspect_ratio = {alpha}\n[run]\nstrain = 0.5\nthreads = {threads}\n[output]\nsample_strain = 0.02\n"
         ))
@@ -103,5 +104,57 @@ fn parallel_force_paths_match_the_serial_one() {
             );
             assert!(s.contacts == serial.contacts, "contact sums, {what}");
         }
+    }
+}
+
+/// Steps that measure only what the step needs (`Measure::Minimal`) move
+/// the grains exactly as fully measured ones, and what they do sum (the
+/// diagonals of the virial and kinetic tensor, the contact count, the
+/// largest overlap) has the full steps' bits; the rest is not summed.
+#[test]
+fn minimal_measurement_moves_the_grains_the_same() {
+    for alpha in [2.0, 1.0] {
+        let cfg = Config::from_toml(&format!(
+            "[particles]\ncount = 300\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
+        ))
+        .unwrap();
+        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+        rodflow::prepare::start_shear(&mut sim, &cfg);
+        let (mut full, mut lean) = (sim.clone(), sim);
+        for k in 0..1500 {
+            full.step_measured(Measure::Full).unwrap();
+            let measured = k % 7 == 0;
+            lean.step_measured(if measured {
+                Measure::Full
+            } else {
+                Measure::Minimal
+            })
+            .unwrap();
+            let (f, l) = (&full.contacts, &lean.contacts);
+            if measured {
+                assert_eq!(f, l, "step {k}: full sums");
+                assert_eq!(full.rotational_energy, lean.rotational_energy);
+                continue;
+            }
+            for a in 0..3 {
+                assert_eq!(f.virial[a][a], l.virial[a][a], "step {k}");
+                assert_eq!(full.kinetic[a][a], lean.kinetic[a][a], "step {k}");
+            }
+            assert_eq!(l.virial[0][1], 0.0, "off-diagonal virial is not summed");
+            assert_eq!(l.collisional_power, 0.0);
+            assert!(f.collisional_power > 0.0);
+            assert_eq!((f.contacts, f.max_overlap), (l.contacts, l.max_overlap));
+        }
+        assert!(
+            full.particles == lean.particles,
+            "alpha {alpha}: particles differ"
+        );
+        let strip = |s: &rodflow::Simulation| {
+            let mut p = s.neighbours.pairs.clone();
+            p.iter_mut().for_each(|p| p.power = 0.0);
+            p
+        };
+        assert!(strip(&full) == strip(&lean), "alpha {alpha}: pairs differ");
+        assert_eq!(full.domain, lean.domain);
     }
 }

@@ -69,6 +69,11 @@ if [ "$mode" = rods ]; then
   "$rodflow" bench --state "$work/rods" --steps "$STEPS" --threads 1 --repeats "$REPEATS" \
     --json > "$work/rodflow.json" 2> "$work/bench.log" || { cat "$work/bench.log" >&2; exit 1; }
   ours=$(json_cost "$work/rodflow.json")
+  # The same N of spheres, for the cost of rods relative to our own spheres.
+  "$rodflow" bench --particles "$N" --aspect-ratio 1 --friction 0.4 --steps 3000 \
+    --threads 1 --repeats "$REPEATS" --json > "$work/spheres.json" 2>> "$work/bench.log" \
+    || { cat "$work/bench.log" >&2; exit 1; }
+  spheres=$(json_cost "$work/spheres.json")
   lammps=$(for _ in $(seq "$REPEATS"); do
     OMP_NUM_THREADS=1 lmp -nocite -log none -screen "$work/lmp.out" -in "$here/rods.in" \
       -var data "$work/rods.data" -var params "$work/rods.params" -var steps "$STEPS" > /dev/null
@@ -78,11 +83,13 @@ if [ "$mode" = rods ]; then
   awk '/^ *Step/ {on=1} /^Loop time/ {on=0} on' "$work/lmp.out" | sed 's/^/  LAMMPS: /' >&2
   printf '%-44s %10s\n' "cost per rod-step (us)" "median"
   printf '%-44s %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours"
+  printf '%-44s %10.4f\n' "rodflow spheres, same N (1 thread)" "$spheres"
   printf '%-44s %10.4f\n' "LAMMPS BODY rounded/polyhedron (1 thread)" "$lammps"
-  python3 - "$ours" "$lammps" <<'PY'
+  python3 - "$ours" "$spheres" "$lammps" <<'PY'
 import sys
-ours, lammps = map(float, sys.argv[1:])
-print(f"ratio rodflow / LAMMPS BODY: {ours / lammps:.3f} (LAMMPS at constant volume; its pair style misses cap contacts)")
+ours, spheres, lammps = map(float, sys.argv[1:])
+print(f"rods / own spheres cost: {ours / spheres:.2f} (target <= 1.5)")
+print(f"rodflow rate / LAMMPS BODY rate: {lammps / ours:.2f} (LAMMPS at constant volume; its pair style misses cap contacts)")
 PY
   exit 0
 fi
@@ -110,5 +117,5 @@ printf '%-44s %10.4f\n' "LAMMPS + fix nph/sphere y (1 thread)" "$baro"
 python3 - "$ours" "$plain" "$baro" <<'PY'
 import sys
 ours, plain, baro = map(float, sys.argv[1:])
-print(f"ratio rodflow / LAMMPS: {ours / plain:.3f} (no barostat), {ours / baro:.3f} (y barostat); target <= 0.5")
+print(f"rodflow rate / LAMMPS rate: {plain / ours:.2f} (LAMMPS without barostat), {baro / ours:.2f} (LAMMPS with nph/sphere y); target >= 2")
 PY

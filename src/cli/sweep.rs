@@ -127,10 +127,35 @@ pub enum Ended {
     Interrupted,
 }
 
-/// Rough cost of a particle-step on one core, for the estimate of
-/// `--dry-run` (rods of aspect ratio 2 on the development machine, see
-/// BENCHMARKS.md).
-const SECONDS_PER_PARTICLE_STEP: f64 = 0.4e-6;
+/// Cost of a particle-step on one core against the aspect ratio, for the
+/// estimate of `--dry-run`: `rodflow bench --particles 1000 --aspect-ratio A
+/// --friction 0.4 --inertial-number 0.001 --threads 1 --steps 3000
+/// --repeats 3` on the development machine (BENCHMARKS.md). `I = 1e-3`,
+/// because the lowest inertial number dominates a grid's cost (100 times
+/// the steps per strain of `I = 0.1`); at `I = 0.1` they are 5-15% higher
+/// (more neighbour rebuilds), so the estimate of a grid is a few percent low.
+const MEASURED_US_PER_PARTICLE_STEP: &[(f64, f64)] = &[
+    (1.0, 0.169),
+    (1.5, 0.241),
+    (2.0, 0.253),
+    (2.5, 0.268),
+    (3.0, 0.275),
+];
+
+/// Seconds per particle-step at aspect ratio `alpha`: linear between the
+/// measured points, the nearest end outside them.
+fn seconds_per_particle_step(alpha: f64) -> f64 {
+    let t = MEASURED_US_PER_PARTICLE_STEP;
+    let us = match t.iter().position(|&(a, _)| a >= alpha) {
+        Some(0) => t[0].1,
+        None => t[t.len() - 1].1,
+        Some(k) => {
+            let ((a0, c0), (a1, c1)) = (t[k - 1], t[k]);
+            c0 + (c1 - c0) * (alpha - a0) / (a1 - a0)
+        }
+    };
+    us * 1e-6
+}
 
 fn read_spec(file: &Path) -> Result<(SweepSpec, Vec<sweep::PlannedRun>, String, String), Report> {
     let text =
@@ -145,28 +170,35 @@ fn read_spec(file: &Path) -> Result<(SweepSpec, Vec<sweep::PlannedRun>, String, 
 /// `rodflow sweep FILE --dry-run`: the runs and their estimated cost.
 pub fn dry_run(file: &Path) -> Result<(), Report> {
     let (_, runs, _, _) = read_spec(file)?;
-    let mut total = 0.0;
+    let (mut total, mut seconds) = (0.0, 0.0);
     println!(
-        "{:<40} {:>9} {:>12} {:>14}",
-        "run", "particles", "shear steps", "particle-steps"
+        "{:<40} {:>9} {:>12} {:>14} {:>9}",
+        "run", "particles", "shear steps", "particle-steps", "h:mm:ss"
     );
     for r in &runs {
         let d = r.config.derived();
         let cost = r.config.particles.count as f64 * d.shear_steps as f64;
+        let time = cost * seconds_per_particle_step(r.config.particles.aspect_ratio);
         total += cost;
+        seconds += time;
         println!(
-            "{:<40} {:>9} {:>12} {:>14.3e}",
-            r.name, r.config.particles.count, d.shear_steps, cost
+            "{:<40} {:>9} {:>12} {:>14.3e} {:>9}",
+            r.name,
+            r.config.particles.count,
+            d.shear_steps,
+            cost,
+            hms(time)
         );
     }
-    let seconds = total * SECONDS_PER_PARTICLE_STEP;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
-        "{} runs, {total:.3e} particle-steps of shear (plus preparation): roughly {} (h:mm:ss) \
-         on one core at {:.2} us per particle-step, {} on the {cores} cores here",
+        "{} runs, {total:.3e} particle-steps of shear (plus preparation): roughly {} (h:mm:ss, \
+         {:.0} core-hours) on one core at the rates measured per aspect ratio on the \
+         development machine ({:.2} us per particle-step on average), {} on the {cores} cores here",
         runs.len(),
         hms(seconds),
-        SECONDS_PER_PARTICLE_STEP * 1e6,
+        seconds / 3600.0,
+        1e6 * seconds / total.max(1.0),
         hms(seconds / cores as f64),
     );
     Ok(())
