@@ -170,7 +170,8 @@ impl Default for RunConfig {
 /// Default of `output.measure_every_steps`: 10 steps are a fifth of a
 /// collision time at the default `dt = t_c/50`, much shorter than the
 /// correlation time of the stress, so the rows' error bars are those of
-/// measuring every step (see `docs`/ARCHITECTURE: measurement on demand).
+/// measuring every step (ARCHITECTURE.md, "Measurement on demand";
+/// BENCHMARKS.md compares the default run both ways).
 pub const DEFAULT_MEASURE_EVERY_STEPS: u64 = 10;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
