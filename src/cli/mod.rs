@@ -83,6 +83,22 @@ pub enum Command {
         /// No progress display.
         #[arg(long)]
         quiet: bool,
+        /// Run only shard TASK (0-based) of --of N, balanced by estimated
+        /// cost (default inside a Slurm job array: from SLURM_ARRAY_TASK_ID
+        /// and SLURM_ARRAY_TASK_COUNT).
+        #[arg(long, value_name = "TASK")]
+        task: Option<usize>,
+        /// The number of shards (with --task).
+        #[arg(long, value_name = "N")]
+        of: Option<usize>,
+        /// Seconds without a heartbeat after which another worker takes a
+        /// run over (the worker is taken for dead).
+        #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
+        stale_after: f64,
+        /// Print what the runs of a sweep directory are doing (FILE may be
+        /// the directory), run nothing.
+        #[arg(long)]
+        status: bool,
     },
     /// Fit X(I) = X_c + X_1 I^beta for each (alpha, mu_p, ...) of a sweep:
     /// writes fits.csv and fits.json into the sweep directory.
@@ -274,12 +290,30 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             retry_failed,
             dry_run,
             quiet,
+            task,
+            of,
+            stale_after,
+            status,
         } => {
             if dry_run {
                 return Ok(sweep::dry_run(&file)?);
             }
-            let stop = interruptible().stop;
-            match sweep::sweep(&file, out, jobs, retry_failed, quiet, stop)? {
+            let stale_after = sweep::stale_after(stale_after)?;
+            if status {
+                return Ok(sweep::status(&file, out, stale_after)?);
+            }
+            let request = sweep::Request {
+                file,
+                out,
+                jobs,
+                retry_failed,
+                quiet,
+                task,
+                of,
+                stale_after,
+                stop: interruptible().stop,
+            };
+            match sweep::sweep(request)? {
                 sweep::Ended::Complete => Ok(()),
                 sweep::Ended::WithFailures => Err(Failure::Partial),
                 sweep::Ended::Interrupted => Err(Failure::Interrupted(String::new())),

@@ -34,8 +34,13 @@ fn line(o: &Overview) -> String {
     if o.running.len() > 4 {
         running.push(format!("+{} more", o.running.len() - 4));
     }
+    let elsewhere = if o.elsewhere > 0 {
+        format!(", {} elsewhere", o.elsewhere)
+    } else {
+        String::new()
+    };
     format!(
-        "{}/{} done, {} failed, running {} [{}], {} left ({} jobs x {} threads)",
+        "{}/{} done, {} failed, running {} [{}]{elsewhere}, {} left ({} jobs x {} threads)",
         o.done,
         o.total,
         o.failed,
@@ -127,36 +132,6 @@ pub enum Ended {
     Interrupted,
 }
 
-/// Cost of a particle-step on one core against the aspect ratio, for the
-/// estimate of `--dry-run`: `rodflow bench --particles 1000 --aspect-ratio A
-/// --friction 0.4 --inertial-number 0.001 --threads 1 --steps 3000
-/// --repeats 3` on the development machine (BENCHMARKS.md). `I = 1e-3`,
-/// because the lowest inertial number dominates a grid's cost (100 times
-/// the steps per strain of `I = 0.1`); at `I = 0.1` they are 5-15% higher
-/// (more neighbour rebuilds), so the estimate of a grid is a few percent low.
-const MEASURED_US_PER_PARTICLE_STEP: &[(f64, f64)] = &[
-    (1.0, 0.169),
-    (1.5, 0.241),
-    (2.0, 0.253),
-    (2.5, 0.268),
-    (3.0, 0.275),
-];
-
-/// Seconds per particle-step at aspect ratio `alpha`: linear between the
-/// measured points, the nearest end outside them.
-fn seconds_per_particle_step(alpha: f64) -> f64 {
-    let t = MEASURED_US_PER_PARTICLE_STEP;
-    let us = match t.iter().position(|&(a, _)| a >= alpha) {
-        Some(0) => t[0].1,
-        None => t[t.len() - 1].1,
-        Some(k) => {
-            let ((a0, c0), (a1, c1)) = (t[k - 1], t[k]);
-            c0 + (c1 - c0) * (alpha - a0) / (a1 - a0)
-        }
-    };
-    us * 1e-6
-}
-
 fn read_spec(file: &Path) -> Result<(SweepSpec, Vec<sweep::PlannedRun>, String, String), Report> {
     let text =
         std::fs::read_to_string(file).map_err(|e| miette!("reading {}: {e}", file.display()))?;
@@ -178,7 +153,7 @@ pub fn dry_run(file: &Path) -> Result<(), Report> {
     for r in &runs {
         let d = r.config.derived();
         let cost = r.config.particles.count as f64 * d.shear_steps as f64;
-        let time = cost * seconds_per_particle_step(r.config.particles.aspect_ratio);
+        let time = sweep::cost::estimated_seconds(&r.config);
         total += cost;
         seconds += time;
         println!(
@@ -204,29 +179,88 @@ pub fn dry_run(file: &Path) -> Result<(), Report> {
     Ok(())
 }
 
+/// What `rodflow sweep FILE` was asked.
+pub struct Request {
+    pub file: PathBuf,
+    pub out: Option<PathBuf>,
+    pub jobs: usize,
+    pub retry_failed: bool,
+    pub quiet: bool,
+    pub task: Option<usize>,
+    pub of: Option<usize>,
+    pub stale_after: Duration,
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+/// `--stale-after SECONDS`, checked.
+pub fn stale_after(seconds: f64) -> Result<Duration, Report> {
+    if !(seconds.is_finite() && (1.0..=86400.0).contains(&seconds)) {
+        return Err(miette!(
+            "--stale-after {seconds}: allowed is 1 to 86400 seconds (a claim must outlive a few \
+             heartbeats, at an eighth of it)"
+        ));
+    }
+    Ok(Duration::from_secs_f64(seconds))
+}
+
+/// `rodflow sweep DIR --status` (or `FILE [--out DIR] --status`).
+pub fn status(path: &Path, out: Option<PathBuf>, stale_after: Duration) -> Result<(), Report> {
+    let dir = match out {
+        Some(d) => d,
+        None if path.is_dir() => path.to_path_buf(),
+        None => sweep::default_dir(path),
+    };
+    let report = sweep::status::read(&dir, stale_after).map_err(|e| miette!("{e}"))?;
+    print!("{}", report.render(&dir));
+    Ok(())
+}
+
+/// Whether this process was started by an MPI launcher (`mpirun`, `srun`
+/// with PMI/PMIx).
+#[cfg(feature = "mpi")]
+fn under_mpi() -> bool {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some())
+}
+
 /// `rodflow sweep FILE`.
-pub fn sweep(
-    file: &Path,
-    out: Option<PathBuf>,
-    jobs: usize,
-    retry_failed: bool,
-    quiet: bool,
-    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-) -> Result<Ended, Report> {
-    let (spec, runs, text, name) = read_spec(file)?;
-    let out = out.unwrap_or_else(|| {
-        PathBuf::from("sweeps").join(
-            file.file_stem()
-                .map_or("sweep".into(), |s| s.to_string_lossy().into_owned()),
-        )
-    });
+pub fn sweep(request: Request) -> Result<Ended, Report> {
+    let Request {
+        file,
+        out,
+        jobs,
+        retry_failed,
+        quiet,
+        task,
+        of,
+        stale_after,
+        stop,
+    } = request;
+    let (spec, runs, text, name) = read_spec(&file)?;
+    let out = out.unwrap_or_else(|| sweep::default_dir(&file));
+    let shard = sweep::Shard::resolve(task, of, |v| std::env::var(v).ok())
+        .map_err(|e| miette!("{e}"))?;
+    #[cfg(feature = "mpi")]
+    let mpi = under_mpi();
+    #[cfg(not(feature = "mpi"))]
+    let mpi = false;
+    // Only MPI rank 0 talks (the others' runs still log into their log.txt).
+    let rank: usize = ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse().ok())
+        .filter(|_| mpi)
+        .unwrap_or(0);
+    let quiet = quiet || rank != 0;
     if !quiet {
-        eprintln!(
-            "sweep {}: {} runs into {}",
-            file.display(),
-            runs.len(),
-            out.display()
-        );
+        let mut what = format!("sweep {}: {} runs into {}", file.display(), runs.len(), out.display());
+        if let Some((s, from)) = shard {
+            what += &format!(", shard {} of {} (0-based, from {from})", s.task, s.of);
+        }
+        if mpi {
+            what += ", runs handed out over MPI by rank 0";
+        }
+        eprintln!("{what}");
     }
     let monitor = SweepTerminal {
         quiet,
@@ -242,6 +276,10 @@ pub fn sweep(
         jobs,
         retry_failed,
         stop,
+        shard: shard.map(|s| s.0),
+        stale_after,
+        #[cfg(feature = "mpi")]
+        mpi,
     };
     let outcome = sweep::run_sweep(&spec, &out, &options, &monitor).map_err(|e| match e {
         sweep::SweepError::Spec(s) => spec_report(&s, &text, &name),
@@ -252,30 +290,48 @@ pub fn sweep(
     }
     let done = outcome.count(Status::Done);
     let failed = outcome.count(Status::Failed);
-    println!(
-        "{}: {done} of {} runs done, {failed} failed; index in {}",
-        out.display(),
-        outcome.runs.len(),
-        out.join("runs.csv").display()
-    );
-    for (name, status, error) in &outcome.runs {
-        if *status == Status::Failed {
-            println!("  failed {name}: {}", error.as_deref().unwrap_or("?"));
+    let elsewhere = outcome.count(Status::Running);
+    if outcome.rank == 0 {
+        let whose = match shard {
+            Some((s, _)) => format!(" of shard {} of {}", s.task, s.of),
+            None => String::new(),
+        };
+        println!(
+            "{}: {done} of {} runs{whose} done, {failed} failed; index in {}",
+            out.display(),
+            outcome.runs.len(),
+            out.join("runs.csv").display()
+        );
+        for (name, status, error) in &outcome.runs {
+            if *status == Status::Failed {
+                println!("  failed {name}: {}", error.as_deref().unwrap_or("?"));
+            }
+        }
+        if elsewhere > 0 && !outcome.interrupted {
+            println!(
+                "{elsewhere} runs are held by other workers; `rodflow sweep {} --status` shows them",
+                out.display()
+            );
         }
     }
     if outcome.interrupted {
-        eprintln!(
-            "interrupted: every running run wrote a checkpoint; `rodflow sweep {} --out {}` goes on",
-            file.display(),
-            out.display()
-        );
+        if outcome.rank == 0 {
+            eprintln!(
+                "interrupted: every running run wrote a checkpoint; `rodflow sweep {} --out {}` goes on",
+                file.display(),
+                out.display()
+            );
+        }
         return Ok(Ended::Interrupted);
+    }
+    if outcome.rank != 0 {
+        return Ok(if failed > 0 { Ended::WithFailures } else { Ended::Complete });
     }
     if failed > 0 {
         println!(
             "failed runs are skipped when the sweep is started again; add --retry-failed to run them again"
         );
-    } else if done == outcome.runs.len() {
+    } else if done == outcome.runs.len() && shard.is_none() {
         println!("next: rodflow fit {0} && rodflow plot {0}", out.display());
     }
     Ok(if failed > 0 {

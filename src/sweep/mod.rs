@@ -1,36 +1,53 @@
 //! Sweeps: a grid of runs over any configuration keys (see [`spec`]),
-//! executed concurrently, resumable, indexed in `runs.csv` ([`index`]).
+//! executed by any number of worker processes on any hosts sharing the
+//! sweep directory, resumable, indexed in `runs.csv` ([`index`]).
 //!
 //! Layout of a sweep directory:
-//! - `sweep.toml`: a copy of the sweep file;
+//! - `sweep.toml`: a copy of the sweep file; `plan.json`: the runs and
+//!   their estimated costs ([`disk::Plan`]);
 //! - `runs/<name>/`: one run directory per grid point (a normal run
 //!   directory, plus `sweep_status.json`: done or failed with the error,
 //!   and the configuration hash it refers to; `log.txt`: the run's messages);
-//! - `runs.csv`: the index, rewritten whenever a run ends;
-//! - `sweep.lock`: the process id of the sweep running in it.
+//! - `claims/<name>/<generation>.json`: who ran or runs it, with a
+//!   heartbeat ([`claim`]);
+//! - `runs.csv`: the index, rebuilt from the files above (by whichever
+//!   worker last finished something) and replaced atomically.
 //!
-//! Starting the same sweep again skips runs recorded as done (or failed,
-//! unless `retry_failed`) for the same configuration, resumes runs that
-//! have checkpoints, and starts the others. Changing a value that changes
-//! a run's state (anything outside [`crate::runner::RESUMABLE_KEYS`]) makes
-//! that run fail with the key named instead of mixing two configurations;
-//! a longer `run.strain` extends finished runs.
+//! A worker (`rodflow sweep FILE --out DIR`, any number of them, started at
+//! any time, or the ranks of `mpirun`) goes through the runs longest first
+//! (only those of its shard with `--task K --of N`, [`shard`]), skips the
+//! runs recorded as done (or failed, unless `retry_failed`) for the same
+//! configuration, claims each of the others, and resumes it from its
+//! checkpoint or starts it. A run claimed by a live worker is left to it;
+//! a stale claim (a killed worker) is taken over. Changing a value that
+//! changes a run's state (anything outside
+//! [`crate::runner::RESUMABLE_KEYS`]) makes that run fail with the key
+//! named instead of mixing two configurations; a longer `run.strain`
+//! extends finished runs.
 
+pub mod claim;
+pub mod cost;
+pub mod disk;
+mod execute;
 pub mod index;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+pub mod shard;
 pub mod spec;
+pub mod status;
+pub mod work;
 
+pub use shard::Shard;
 pub use spec::{PlannedRun, SpecError, SweepSpec};
 
-use crate::config::Config;
-use crate::error::RunError;
-use crate::io::{checkpoint, write_atomic};
-use crate::runner::{self, state::RunState, Monitor, Options, Progress, RESUMABLE_KEYS};
+use crate::io::write_atomic;
+use claim::{Claim, Claims, Worker};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+use work::{Attempt, WorkSource};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -67,12 +84,31 @@ const RECORD: &str = "sweep_status.json";
 /// How a sweep is driven beyond its file.
 #[derive(Clone, Debug, Default)]
 pub struct SweepOptions {
-    /// Concurrent runs (0: the file's `sweep.jobs`, else cores / threads).
+    /// Concurrent runs in this process (0: the file's `sweep.jobs`, else
+    /// cores / threads).
     pub jobs: usize,
-    /// Run again the runs recorded as failed.
+    /// Run again the runs recorded as failed (each once per process).
     pub retry_failed: bool,
     /// Raised to stop every run at its next step with a checkpoint.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Only the runs of this shard.
+    pub shard: Option<Shard>,
+    /// Claims older than this are taken over (zero: the default,
+    /// [`claim::DEFAULT_STALE_AFTER`]).
+    pub stale_after: Duration,
+    /// Hand the runs out over MPI (rank 0 to every rank).
+    #[cfg(feature = "mpi")]
+    pub mpi: bool,
+}
+
+impl SweepOptions {
+    pub fn stale_after(&self) -> Duration {
+        if self.stale_after.is_zero() {
+            claim::DEFAULT_STALE_AFTER
+        } else {
+            self.stale_after
+        }
+    }
 }
 
 /// What the progress display is shown.
@@ -81,7 +117,9 @@ pub struct Overview {
     pub total: usize,
     pub done: usize,
     pub failed: usize,
-    /// Running runs: name and fraction of the strain done.
+    /// Runs held by other workers.
+    pub elsewhere: usize,
+    /// Runs running in this process: name and fraction of the strain done.
     pub running: Vec<(String, f64)>,
     /// Estimated seconds left (NaN until something has been measured).
     pub remaining: f64,
@@ -106,23 +144,24 @@ impl SweepMonitor for Quiet {
 pub enum SweepError {
     #[error(transparent)]
     Spec(#[from] SpecError),
-    #[error(
-        "{dir} is in use by another sweep (process {pid}); wait for it or stop it \
-         (if no such process runs, remove {dir}/sweep.lock)"
-    )]
-    InUse { dir: PathBuf, pid: String },
     #[error("{context}: {source}")]
     Io {
         context: String,
         source: std::io::Error,
     },
+    #[error("MPI: {0}")]
+    Mpi(String),
 }
 
-/// The end of a sweep.
+/// The end of a sweep, for the runs of this worker's shard (all runs
+/// without one), as the directory shows them at the end.
 #[derive(Clone, Debug)]
 pub struct SweepOutcome {
     pub runs: Vec<(String, Status, Option<String>)>,
     pub interrupted: bool,
+    /// MPI rank of this process (0 without MPI) and the number of ranks.
+    pub rank: usize,
+    pub ranks: usize,
 }
 
 impl SweepOutcome {
@@ -132,17 +171,33 @@ impl SweepOutcome {
 }
 
 struct Slot {
+    /// As the directory showed it last (this process's runs: as they go).
     status: Status,
     error: Option<String>,
+    /// Running in this process.
+    here: bool,
+    /// Run (part of the time) by this process in this session.
+    ran_here: bool,
     fraction: f64,
     /// Fraction reached when this session picked the run up.
     start_fraction: f64,
-    /// Estimated particle-steps of the whole run.
+    /// Estimated seconds of the whole run on one core.
     cost: f64,
+}
+
+/// A run this process executes: its claim and its own stop flag (raised
+/// by Ctrl-C, or when the claim is lost).
+struct Active {
+    slot: usize,
+    claim: Claim,
+    stop: Arc<AtomicBool>,
+    lost: Arc<AtomicBool>,
+    last_beat: Instant,
 }
 
 struct Shared {
     slots: Mutex<Vec<Slot>>,
+    active: Mutex<Vec<Active>>,
     index_lock: Mutex<()>,
 }
 
@@ -150,58 +205,18 @@ fn io_error(context: String) -> impl FnOnce(std::io::Error) -> SweepError {
     move |source| SweepError::Io { context, source }
 }
 
-/// `DIR/sweep.lock` holding the process id while a sweep runs in DIR: a
-/// second sweep in the same directory is refused. The file appears with
-/// its content (a complete temporary file hard-linked into place), so it is
-/// never seen empty. A lock whose process is gone (killed) is taken over by
-/// an atomic rename, then read back: of two sweeps taking over at once,
-/// the one whose id is not in the file gives up. Liveness is read from
-/// `/proc` of this host (where there is no `/proc` every lock counts as
-/// stale; a sweep on another host sharing the directory is not seen).
-struct Lock(PathBuf);
-
-impl Lock {
-    fn take(dir: &Path) -> Result<Self, SweepError> {
-        let path = dir.join("sweep.lock");
-        let me = std::process::id().to_string();
-        let tmp = dir.join(format!("sweep.lock.{me}"));
-        std::fs::write(&tmp, &me).map_err(io_error(format!("writing {}", tmp.display())))?;
-        let holder = |path: &Path| -> Option<String> {
-            let pid = std::fs::read_to_string(path).ok()?.trim().to_string();
-            (!pid.is_empty() && pid != me && Path::new("/proc").join(&pid).exists()).then_some(pid)
-        };
-        let result = match std::fs::hard_link(&tmp, &path) {
-            Ok(()) => Ok(()),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => match holder(&path) {
-                Some(pid) => Err(pid),
-                None => {
-                    // Stale: replace it, then see who holds it.
-                    std::fs::rename(&tmp, &path)
-                        .map_err(io_error(format!("replacing {}", path.display())))?;
-                    std::thread::sleep(Duration::from_millis(50));
-                    match holder(&path) {
-                        Some(pid) => Err(pid),
-                        None => Ok(()),
-                    }
-                }
-            },
-            Err(e) => return Err(io_error(format!("creating {}", path.display()))(e)),
-        };
-        let _ = std::fs::remove_file(&tmp);
-        match result {
-            Ok(()) => Ok(Lock(path)),
-            Err(pid) => Err(SweepError::InUse {
-                dir: dir.to_path_buf(),
-                pid,
-            }),
-        }
-    }
-}
-
-impl Drop for Lock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
+/// Everything a worker thread needs.
+struct Context<'a> {
+    runs: &'a [PlannedRun],
+    out: &'a Path,
+    claims: &'a Claims,
+    threads: usize,
+    retry_failed: bool,
+    stop: &'a Arc<AtomicBool>,
+    shared: &'a Shared,
+    monitor: &'a dyn SweepMonitor,
+    /// Failed runs this process has already tried again.
+    retried: Mutex<Vec<usize>>,
 }
 
 /// Run (or go on with) the sweep `spec` in `out`.
@@ -211,57 +226,128 @@ pub fn run_sweep(
     options: &SweepOptions,
     monitor: &dyn SweepMonitor,
 ) -> Result<SweepOutcome, SweepError> {
+    #[cfg(feature = "mpi")]
+    if options.mpi {
+        return mpi::run(spec, out, options, monitor);
+    }
     let runs = spec.plan()?;
+    let order = prepare(spec, &runs, out, options)?;
+    let source = work::Local(Mutex::new(work::Queue::new(order)));
+    drive(spec, &runs, out, options, monitor, &source, None, (0, 1))
+}
+
+/// Make the directory, write `sweep.toml` and `plan.json`, and return the
+/// runs this worker is to try (its shard's, not settled), longest first.
+fn prepare(
+    spec: &SweepSpec,
+    runs: &[PlannedRun],
+    out: &Path,
+    options: &SweepOptions,
+) -> Result<Vec<usize>, SweepError> {
     let runs_dir = out.join("runs");
     std::fs::create_dir_all(&runs_dir)
         .map_err(io_error(format!("creating {}", runs_dir.display())))?;
-    let _lock = Lock::take(out)?;
     write_atomic(&out.join("sweep.toml"), spec.text.as_bytes())
         .map_err(io_error(format!("writing {}/sweep.toml", out.display())))?;
-    let threads = spec.threads_per_run.max(1);
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = match (options.jobs, spec.jobs) {
-        (0, 0) => (cores / threads).max(1),
-        (0, j) | (j, _) => j,
-    }
-    .min(runs.len())
-    .max(1);
-
-    let slots: Vec<Slot> = runs
-        .iter()
-        .map(|r| {
-            let (status, error) =
-                recorded(&runs_dir.join(&r.name), &r.config, options.retry_failed);
-            let d = r.config.derived();
-            Slot {
-                status,
-                error,
-                fraction: if status == Status::Done { 1.0 } else { 0.0 },
-                start_fraction: 0.0,
-                cost: r.config.particles.count as f64 * d.shear_steps as f64,
+    disk::Plan::of(runs, spec.threads_per_run.max(1))
+        .write(out)
+        .map_err(io_error(format!("writing {}/plan.json", out.display())))?;
+    let costs: Vec<f64> = runs.iter().map(|r| cost::estimated_seconds(&r.config)).collect();
+    let shard_of = options
+        .shard
+        .map(|s| (s, shard::assign(&costs, s.of)));
+    let mut order: Vec<usize> = (0..runs.len())
+        .filter(|&i| shard_of.as_ref().is_none_or(|(s, of)| of[i] == s.task))
+        .filter(|&i| {
+            let dir = runs_dir.join(&runs[i].name);
+            match disk::settled(&dir, &disk::hash_of(&runs[i].config)) {
+                Some((Status::Done, _)) => false,
+                Some((Status::Failed, _)) => options.retry_failed,
+                _ => true,
             }
         })
         .collect();
     // Longest runs first: the last ones to finish are then short.
-    let mut todo: Vec<usize> = (0..runs.len())
-        .filter(|&i| !matches!(slots[i].status, Status::Done | Status::Failed))
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+    Ok(order)
+}
+
+/// The runs of this worker's shard (all without one).
+fn in_shard(runs: &[PlannedRun], shard: Option<Shard>) -> Vec<usize> {
+    match shard {
+        None => (0..runs.len()).collect(),
+        Some(s) => {
+            let costs: Vec<f64> = runs.iter().map(|r| cost::estimated_seconds(&r.config)).collect();
+            let of = shard::assign(&costs, s.of);
+            (0..runs.len()).filter(|&i| of[i] == s.task).collect()
+        }
+    }
+}
+
+/// Drive the worker threads of this process: `jobs` threads take runs from
+/// `source`; this thread refreshes the claims' heartbeats, passes Ctrl-C on
+/// to every run, shows the progress and polls `source`.
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    spec: &SweepSpec,
+    runs: &[PlannedRun],
+    out: &Path,
+    options: &SweepOptions,
+    monitor: &dyn SweepMonitor,
+    source: &dyn WorkSource,
+    jobs: Option<usize>,
+    (rank, ranks): (usize, usize),
+) -> Result<SweepOutcome, SweepError> {
+    let threads = spec.threads_per_run.max(1);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = jobs
+        .unwrap_or(match (options.jobs, spec.jobs) {
+            (0, 0) => (cores / threads).max(1),
+            (0, j) | (j, _) => j,
+        })
+        .min(runs.len())
+        .max(1);
+    let stale_after = options.stale_after();
+    let claims = Claims::new(out, Worker::this_process(), stale_after);
+    let slots: Vec<Slot> = runs
+        .iter()
+        .map(|r| Slot {
+            status: Status::Pending,
+            error: None,
+            here: false,
+            ran_here: false,
+            fraction: 0.0,
+            start_fraction: 0.0,
+            cost: cost::estimated_seconds(&r.config),
+        })
         .collect();
-    todo.sort_by(|&a, &b| slots[b].cost.total_cmp(&slots[a].cost).then(a.cmp(&b)));
     let shared = Shared {
         slots: Mutex::new(slots),
+        active: Mutex::new(Vec::new()),
         index_lock: Mutex::new(()),
     };
-    write_index(out, &runs, &shared)?;
+    let stop = options.stop.clone().unwrap_or_default();
+    let cx = Context {
+        runs,
+        out,
+        claims: &claims,
+        threads,
+        retry_failed: options.retry_failed,
+        stop: &stop,
+        shared: &shared,
+        monitor,
+        retried: Mutex::new(Vec::new()),
+    };
+    write_index(&cx)?;
 
-    let next = AtomicUsize::new(0);
     let working = AtomicUsize::new(jobs);
     let started = Instant::now();
-    let stop = options.stop.clone().unwrap_or_default();
+    let beat_every = claim::heartbeat_interval(stale_after);
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
                 // Counted down however the worker ends (a panic outside a
-                // run included), so the display loop below always ends.
+                // run included), so the loop below always ends.
                 struct Done<'a>(&'a AtomicUsize);
                 impl Drop for Done<'_> {
                     fn drop(&mut self) {
@@ -273,60 +359,114 @@ pub fn run_sweep(
                     if stop.load(Ordering::SeqCst) {
                         break;
                     }
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&i) = todo.get(k) else { break };
-                    execute(&runs[i], i, &runs_dir, threads, &stop, &shared, monitor);
-                    if let Err(e) = write_index(out, &runs, &shared) {
-                        monitor.message(&runs[i].name, &format!("warning: {e}"));
+                    let Some(i) = source.next() else { break };
+                    let attempt = execute::attempt(&cx, i);
+                    source.report(i, attempt);
+                    if attempt == Attempt::Ran {
+                        if let Err(e) = write_index(&cx) {
+                            monitor.message(&runs[i].name, &format!("warning: {e}"));
+                        }
                     }
                 }
             });
         }
-        while working.load(Ordering::SeqCst) > 0 {
-            monitor.update(&overview(&runs, &shared, started, jobs, threads));
-            std::thread::sleep(Duration::from_millis(200));
+        let mut last_refresh = Instant::now();
+        loop {
+            let stopping = stop.load(Ordering::SeqCst);
+            heartbeats(&shared, stopping, beat_every, monitor, runs);
+            source.poll(stopping);
+            if working.load(Ordering::SeqCst) == 0 && source.finished(stopping) {
+                break;
+            }
+            if last_refresh.elapsed() > Duration::from_secs(5) {
+                last_refresh = Instant::now();
+                refresh(&cx);
+            }
+            monitor.update(&overview(runs, &shared, started, jobs, threads));
+            std::thread::sleep(Duration::from_millis(100));
         }
-        monitor.update(&overview(&runs, &shared, started, jobs, threads));
     });
-    write_index(out, &runs, &shared)?;
+    write_index(&cx)?;
+    monitor.update(&overview(runs, &shared, started, jobs, threads));
     let slots = shared.slots.lock().expect("slots");
     Ok(SweepOutcome {
-        runs: runs
-            .iter()
-            .zip(slots.iter())
-            .map(|(r, s)| (r.name.clone(), s.status, s.error.clone()))
+        runs: in_shard(runs, options.shard)
+            .into_iter()
+            .map(|i| (runs[i].name.clone(), slots[i].status, slots[i].error.clone()))
             .collect(),
         interrupted: stop.load(Ordering::SeqCst),
+        rank,
+        ranks,
     })
 }
 
-/// The status a run starts the session with, from its record.
-fn recorded(dir: &Path, config: &Config, retry_failed: bool) -> (Status, Option<String>) {
-    let record: Option<Record> = std::fs::read_to_string(dir.join(RECORD))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
-    let hash = format!("{:016x}", config.hash());
-    match record {
-        Some(r) if r.config_hash == hash => match r.status {
-            Status::Done if dir.join("summary.json").exists() => (Status::Done, None),
-            Status::Failed if !retry_failed => (Status::Failed, r.error),
-            _ => (Status::Pending, None),
-        },
-        _ => (Status::Pending, None),
+/// Refresh the heartbeat of every claim this process holds that is due;
+/// stop the runs whose claim was lost; pass a stop on to every run.
+fn heartbeats(
+    shared: &Shared,
+    stopping: bool,
+    every: Duration,
+    monitor: &dyn SweepMonitor,
+    runs: &[PlannedRun],
+) {
+    let mut active = shared.active.lock().expect("active");
+    for a in active.iter_mut() {
+        if stopping {
+            a.stop.store(true, Ordering::SeqCst);
+        }
+        if a.lost.load(Ordering::SeqCst) || a.last_beat.elapsed() < every {
+            continue;
+        }
+        a.last_beat = Instant::now();
+        let fraction = shared.slots.lock().expect("slots")[a.slot].fraction;
+        match a.claim.beat(fraction) {
+            Ok(true) => {}
+            Ok(false) => {
+                a.lost.store(true, Ordering::SeqCst);
+                a.stop.store(true, Ordering::SeqCst);
+                monitor.message(
+                    &runs[a.slot].name,
+                    "warning: another worker took this run over (this one missed its \
+                     heartbeats past the stale threshold): abandoned here, nothing recorded",
+                );
+            }
+            Err(e) => monitor.message(
+                &runs[a.slot].name,
+                &format!("warning: refreshing the claim's heartbeat: {e}"),
+            ),
+        }
     }
 }
 
-fn write_index(out: &Path, runs: &[PlannedRun], shared: &Shared) -> Result<(), SweepError> {
-    let _guard = shared.index_lock.lock().expect("index lock");
-    let statuses: Vec<(Status, Option<String>)> = shared
-        .slots
-        .lock()
-        .expect("slots")
+/// The statuses of the runs not running here, from the directory.
+fn refresh(cx: &Context) -> Vec<(Status, Option<String>)> {
+    let statuses: Vec<(Status, Option<String>)> = cx
+        .runs
         .iter()
-        .map(|s| (s.status, s.error.clone()))
+        .map(|r| {
+            let (s, e, _) = disk::status_of(cx.out, &r.name, &disk::hash_of(&r.config), cx.claims);
+            (s, e)
+        })
         .collect();
-    index::write(out, runs, &statuses)
-        .map_err(io_error(format!("writing {}/runs.csv", out.display())))
+    let mut slots = cx.shared.slots.lock().expect("slots");
+    for (slot, (s, e)) in slots.iter_mut().zip(&statuses) {
+        if !slot.here {
+            slot.status = *s;
+            slot.error = e.clone();
+            if *s == Status::Done {
+                slot.fraction = 1.0;
+            }
+        }
+    }
+    statuses
+}
+
+/// Rebuild `runs.csv` from the directory.
+fn write_index(cx: &Context) -> Result<(), SweepError> {
+    let _guard = cx.shared.index_lock.lock().expect("index lock");
+    let statuses = refresh(cx);
+    index::write(cx.out, cx.runs, &statuses)
+        .map_err(io_error(format!("writing {}/runs.csv", cx.out.display())))
 }
 
 fn overview(
@@ -340,6 +480,7 @@ fn overview(
     let count = |s: Status| slots.iter().filter(|x| x.status == s).count();
     let worked: f64 = slots
         .iter()
+        .filter(|s| s.ran_here)
         .map(|s| s.cost * (s.fraction - s.start_fraction).max(0.0))
         .sum();
     let left: f64 = slots
@@ -352,10 +493,14 @@ fn overview(
         total: runs.len(),
         done: count(Status::Done),
         failed: count(Status::Failed),
+        elsewhere: slots
+            .iter()
+            .filter(|s| s.status == Status::Running && !s.here)
+            .count(),
         running: runs
             .iter()
             .zip(slots.iter())
-            .filter(|(_, s)| s.status == Status::Running)
+            .filter(|(_, s)| s.here)
             .map(|(r, s)| (r.name.clone(), s.fraction))
             .collect(),
         remaining: if worked > 0.0 {
@@ -368,144 +513,10 @@ fn overview(
     }
 }
 
-/// Tells the sweep how far one run has come, and logs its messages.
-struct RunMonitor<'a> {
-    slot: usize,
-    name: &'a str,
-    shared: &'a Shared,
-    log: Option<std::fs::File>,
-    sweep: &'a dyn SweepMonitor,
-}
-
-impl Monitor for RunMonitor<'_> {
-    fn message(&mut self, text: &str) {
-        if let Some(f) = &mut self.log {
-            let _ = writeln!(f, "{text}");
-        }
-        if text.starts_with("warning") {
-            self.sweep.message(self.name, text);
-        }
-    }
-
-    fn shearing(&mut self, p: &Progress) {
-        let mut slots = self.shared.slots.lock().expect("slots");
-        let s = &mut slots[self.slot];
-        if s.status == Status::Running && s.fraction == 0.0 && s.start_fraction == 0.0 {
-            // First report of a resumed run: its earlier work was not this
-            // session's.
-            s.start_fraction = p.fraction();
-        }
-        s.fraction = p.fraction();
-    }
-}
-
-/// The `--set` values that a resumed run takes from the plan.
-fn resume_sets(config: &Config) -> Vec<String> {
-    let table = toml::Table::try_from(config).expect("config serialises");
-    RESUMABLE_KEYS
-        .iter()
-        .filter_map(|key| {
-            let (section, name) = key.split_once('.')?;
-            let v = table.get(section)?.get(name)?;
-            Some(format!("{key}={v}"))
-        })
-        .collect()
-}
-
-fn execute(
-    run: &PlannedRun,
-    slot: usize,
-    runs_dir: &Path,
-    threads: usize,
-    stop: &Arc<AtomicBool>,
-    shared: &Shared,
-    sweep: &dyn SweepMonitor,
-) {
-    let dir = runs_dir.join(&run.name);
-    let mut config = run.config.clone();
-    config.run.threads = threads;
-    {
-        let mut slots = shared.slots.lock().expect("slots");
-        slots[slot].status = Status::Running;
-        slots[slot].start_fraction = 0.0;
-        slots[slot].fraction = 0.0;
-    }
-    let _ = std::fs::remove_file(dir.join(RECORD));
-    let _ = std::fs::create_dir_all(&dir);
-    let log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(dir.join("log.txt"))
-        .ok();
-    let mut monitor = RunMonitor {
-        slot,
-        name: &run.name,
-        shared,
-        log,
-        sweep,
-    };
-    let options = Options {
-        stop: Some(stop.clone()),
-    };
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        if checkpoint::list(&dir).is_empty() {
-            runner::run_with(&config, &dir, &options, &mut monitor).map(|_| ())
-        } else {
-            same_run(&dir, &config)?;
-            runner::resume(&dir, &resume_sets(&config), &options, &mut monitor).map(|_| ())
-        }
-    }));
-    let (status, error) = match result {
-        Ok(Ok(())) => (Status::Done, None),
-        Ok(Err(RunError::Interrupted { .. })) => (Status::Interrupted, None),
-        Ok(Err(e)) => (Status::Failed, Some(e.to_string())),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown".into());
-            (Status::Failed, Some(format!("panic: {what}")))
-        }
-    };
-    if let Some(e) = &error {
-        monitor.message(&format!("failed: {e}"));
-        sweep.message(&run.name, &format!("failed: {e}"));
-    }
-    if matches!(status, Status::Done | Status::Failed) {
-        let record = Record {
-            status,
-            error: error.clone(),
-            config_hash: format!("{:016x}", run.config.hash()),
-        };
-        let text = serde_json::to_string_pretty(&record).expect("json") + "\n";
-        if let Err(e) = write_atomic(&dir.join(RECORD), text.as_bytes()) {
-            sweep.message(&run.name, &format!("warning: writing {RECORD}: {e}"));
-        }
-    }
-    let mut slots = shared.slots.lock().expect("slots");
-    slots[slot].status = status;
-    slots[slot].error = error;
-    if status == Status::Done {
-        slots[slot].fraction = 1.0;
-    }
-}
-
-/// Refuse to resume a run directory made with another configuration: the
-/// configuration of its newest intact checkpoint (what a resume continues)
-/// must differ from the plan in resumable keys only. Without a readable
-/// checkpoint `runner::resume` decides (and refuses unreadable ones).
-fn same_run(dir: &Path, planned: &Config) -> Result<(), RunError> {
-    let Some(loaded) = checkpoint::newest_valid::<RunState>(dir) else {
-        return Ok(());
-    };
-    runner::resumable_change(&loaded.state.config, &planned.normalised()).map_err(|e| {
-        RunError::NothingToResume {
-            dir: dir.to_path_buf(),
-            reason: format!(
-                "it holds a run made with another configuration ({e}); move it away to run \
-                 the sweep's configuration"
-            ),
-        }
-    })
+/// The sweep directory a sweep file's workers use by default.
+pub fn default_dir(file: &Path) -> PathBuf {
+    PathBuf::from("sweeps").join(
+        file.file_stem()
+            .map_or("sweep".into(), |s| s.to_string_lossy().into_owned()),
+    )
 }

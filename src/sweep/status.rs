@@ -1,0 +1,170 @@
+//! `rodflow sweep DIR --status`: what a sweep directory's runs are doing,
+//! read from its files (any host can ask, while workers run or after).
+
+use super::claim::{self, ClaimRecord, Claims, Worker};
+use super::disk::{self, Plan};
+use super::Status;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Duration;
+
+/// One run as the directory shows it.
+#[derive(Clone, Debug)]
+pub struct RunStatus {
+    pub name: String,
+    pub status: Status,
+    pub error: Option<String>,
+    /// The live claim of a running run.
+    pub claim: Option<ClaimRecord>,
+    pub estimated_seconds: f64,
+}
+
+/// The whole directory.
+#[derive(Clone, Debug)]
+pub struct StatusReport {
+    pub runs: Vec<RunStatus>,
+    /// Estimated seconds of work left (at the measured one-core rates).
+    pub left: f64,
+    /// Estimated wall seconds left at the pace of the runs active now
+    /// (NaN when no active run has made progress yet).
+    pub eta: f64,
+    /// Distinct workers holding runs now.
+    pub workers: usize,
+    pub stale_after: Duration,
+}
+
+/// Read the status of the sweep in `dir`.
+pub fn read(dir: &Path, stale_after: Duration) -> Result<StatusReport, String> {
+    let plan = Plan::read(dir)?;
+    let claims = Claims::new(dir, Worker::this_process(), stale_after);
+    let mut runs = Vec::new();
+    let (mut left, mut pace) = (0.0, 0.0);
+    let mut workers: Vec<String> = Vec::new();
+    for entry in &plan.runs {
+        let (status, error, held) = disk::status_of(dir, &entry.name, &entry.config_hash, &claims);
+        let fraction = match (&held, status) {
+            (_, Status::Done | Status::Failed) => 1.0,
+            (Some(c), _) => c.fraction,
+            // Interrupted: how far its last claim got.
+            _ => claims.current(&entry.name).map_or(0.0, |c| c.fraction),
+        };
+        if !matches!(status, Status::Done | Status::Failed) {
+            left += entry.estimated_seconds * (1.0 - fraction).max(0.0);
+        }
+        if let Some(c) = &held {
+            let busy = c.heartbeat - c.since;
+            if busy > 0.0 && c.fraction > c.start_fraction {
+                pace += entry.estimated_seconds * (c.fraction - c.start_fraction) / busy;
+            }
+            if !workers.contains(&c.worker) {
+                workers.push(c.worker.clone());
+            }
+        }
+        runs.push(RunStatus {
+            name: entry.name.clone(),
+            status,
+            error,
+            claim: held,
+            estimated_seconds: entry.estimated_seconds,
+        });
+    }
+    Ok(StatusReport {
+        runs,
+        left,
+        eta: if pace > 0.0 { left / pace } else { f64::NAN },
+        workers: workers.len(),
+        stale_after,
+    })
+}
+
+/// `h:mm:ss` (`-` when not finite).
+pub fn hms(seconds: f64) -> String {
+    if !seconds.is_finite() || seconds < 0.0 {
+        return "-".into();
+    }
+    let s = seconds.round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+impl StatusReport {
+    pub fn count(&self, status: Status) -> usize {
+        self.runs.iter().filter(|r| r.status == status).count()
+    }
+
+    /// The report as printed.
+    pub fn render(&self, dir: &Path) -> String {
+        let mut t = String::new();
+        let _ = writeln!(
+            t,
+            "{}: {} runs: {} done, {} running, {} failed, {} interrupted, {} pending",
+            dir.display(),
+            self.runs.len(),
+            self.count(Status::Done),
+            self.count(Status::Running),
+            self.count(Status::Failed),
+            self.count(Status::Interrupted),
+            self.count(Status::Pending),
+        );
+        let now = claim::now();
+        let running: Vec<&RunStatus> = self
+            .runs
+            .iter()
+            .filter(|r| r.status == Status::Running)
+            .collect();
+        if !running.is_empty() {
+            let _ = writeln!(t, "running:");
+            for r in running {
+                let c = r.claim.as_ref().expect("a running run has a claim");
+                let _ = writeln!(
+                    t,
+                    "  {:<36} {:>4.0}%  on {} (pid {}), for {}, heartbeat {:.0} s ago",
+                    r.name,
+                    100.0 * c.fraction,
+                    c.host,
+                    c.pid,
+                    hms(now - c.since),
+                    (now - c.heartbeat).max(0.0),
+                );
+            }
+        }
+        for r in self.runs.iter().filter(|r| r.status == Status::Failed) {
+            let _ = writeln!(
+                t,
+                "failed {}: {}",
+                r.name,
+                r.error.as_deref().unwrap_or("?")
+            );
+        }
+        let interrupted: Vec<&str> = self
+            .runs
+            .iter()
+            .filter(|r| r.status == Status::Interrupted)
+            .map(|r| r.name.as_str())
+            .collect();
+        if !interrupted.is_empty() {
+            let _ = writeln!(
+                t,
+                "interrupted (resumed from their checkpoints by the next worker): {}",
+                interrupted.join(", ")
+            );
+        }
+        let _ = write!(
+            t,
+            "work left: {} on one core (estimated); ",
+            hms(self.left)
+        );
+        if self.workers == 0 {
+            let _ = writeln!(t, "no worker is active (claims stale after {} s)", self.stale_after.as_secs());
+        } else {
+            let _ = writeln!(
+                t,
+                "about {} at the pace of the {} active worker{} (claims stale after {} s)",
+                hms(self.eta),
+                self.workers,
+                if self.workers == 1 { "" } else { "s" },
+                self.stale_after.as_secs()
+            );
+        }
+        t
+    }
+}
