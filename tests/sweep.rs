@@ -3,8 +3,14 @@
 //! uninterrupted one; a failing run is recorded and does not stop the
 //! others; `rodflow fit` and `rodflow plot` on the finished sweep write
 //! fits and non-empty PNG and SVG files for every figure; bad sweep files
-//! are refused with the place of the bad value; a second sweep in a
-//! directory in use is refused.
+//! are refused with the place of the bad value.
+//!
+//! Many workers on one directory (`cluster_*`): three worker processes,
+//! one of them SIGKILLed mid-run, then a rerun, give the `runs.csv` of a
+//! single process, and the claim records show no run executed by two
+//! workers at once; a stale claim is taken over and its stalled owner
+//! abandons the run; the job-array script for every task id; with the `mpi`
+//! feature, `mpirun -np 3`, SIGTERMed and rerun.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -124,14 +130,6 @@ fn interrupt(spec: &Path, out: &Path, done: usize, signal: &str) -> std::process
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    // A second sweep in the same directory meanwhile is refused.
-    let o = sweep(spec, out);
-    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(
-        text(&o).contains("is in use by another sweep"),
-        "{}",
-        text(&o)
-    );
     Command::new("kill")
         .args([signal, &child.id().to_string()])
         .status()
@@ -391,9 +389,6 @@ fn a_run_directory_of_another_configuration_is_not_mixed_in() {
     assert!(one.contains("[0.1]\n"), "{one}");
     let spec = write_spec(tmp.path(), "one.toml", &one);
     let out = tmp.path().join("s");
-    // A stale lock (no such process) is taken over.
-    std::fs::create_dir_all(&out).unwrap();
-    std::fs::write(out.join("sweep.lock"), "999999999").unwrap();
     assert_eq!(interrupt(&spec, &out, 0, "-INT").code(), Some(130));
     // The sweep file now asks for another packing; the run directory's
     // config.toml is gone, but its checkpoint tells.
@@ -414,5 +409,316 @@ fn a_run_directory_of_another_configuration_is_not_mixed_in() {
             && index.contains("particles.count"),
         "{index}"
     );
-    assert!(!out.join("sweep.lock").exists(), "lock left behind");
+    // Every claim was let go.
+    for e in std::fs::read_dir(out.join("claims")).unwrap() {
+        for c in std::fs::read_dir(e.unwrap().path()).unwrap() {
+            let t = std::fs::read_to_string(c.unwrap().path()).unwrap();
+            assert!(t.contains("\"released\": "), "{t}");
+            assert!(!t.contains("\"released\": null"), "{t}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Many workers on one sweep directory.
+
+/// 6 runs of 150 grains, each a second or two.
+const CLUSTER_SPEC: &str = r#"
+[sweep]
+jobs = 1
+threads_per_run = 1
+
+[sweep.vary]
+particles.aspect_ratio = [1.0, 2.0]
+shear.inertial_number = [0.1, 0.2, 0.3]
+
+[particles]
+count = 150
+
+[run]
+strain = 2.0
+
+[checkpoint]
+every_steps = 200
+wall_minutes = 0
+
+[trajectory]
+enabled = false
+
+[deformation]
+region_fraction = 0.5
+
+[velocity]
+acf_window = 0.3
+"#;
+
+fn worker(spec: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
+    Command::new(BIN)
+        .args(["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn claims_of(out: &Path) -> Vec<(String, Vec<serde_json::Value>)> {
+    let Ok(dirs) = std::fs::read_dir(out.join("claims")) else {
+        return Vec::new();
+    };
+    let mut all: Vec<(String, Vec<serde_json::Value>)> = dirs
+        .filter_map(Result::ok)
+        .map(|d| {
+            let mut gens: Vec<serde_json::Value> = std::fs::read_dir(d.path())
+                .unwrap()
+                .filter_map(Result::ok)
+                .filter(|f| f.path().extension().is_some_and(|x| x == "json"))
+                .filter_map(|f| serde_json::from_str(&std::fs::read_to_string(f.path()).ok()?).ok())
+                .collect();
+            gens.sort_by_key(|g| g["generation"].as_u64().unwrap());
+            (d.file_name().to_string_lossy().into_owned(), gens)
+        })
+        .collect();
+    all.sort_by(|a, b| a.0.cmp(&b.0));
+    all
+}
+
+/// From the claim records: generations numbered 0, 1, ... and each one
+/// starting after the previous one was released or last showed life, so
+/// no run was ever executed by two workers at once. Returns the number of
+/// runs that changed hands without a release (taken over).
+fn check_claim_records(out: &Path) -> usize {
+    let mut taken_over = 0;
+    for (run, gens) in claims_of(out) {
+        for (k, g) in gens.iter().enumerate() {
+            assert_eq!(g["generation"].as_u64(), Some(k as u64), "{run}: {gens:?}");
+        }
+        for w in gens.windows(2) {
+            let end = w[0]["released"]
+                .as_f64()
+                .unwrap_or_else(|| w[0]["heartbeat"].as_f64().unwrap());
+            let since = w[1]["since"].as_f64().unwrap();
+            assert!(since >= end, "{run}: overlapping claims {gens:?}");
+            if w[0]["released"].is_null() {
+                taken_over += 1;
+            }
+        }
+        let last = gens.last().unwrap();
+        assert!(last["released"].is_f64(), "{run}: last claim not released: {last}");
+    }
+    taken_over
+}
+
+fn reference_index(tmp: &Path, spec: &Path) -> String {
+    let reference = tmp.join("reference");
+    let o = sweep(spec, &reference);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::read_to_string(reference.join("runs.csv")).unwrap()
+}
+
+/// The claim of some run held by process `pid` with a checkpoint written.
+fn holds_run_with_checkpoint(out: &Path, pid: u32) -> Option<String> {
+    claims_of(out).into_iter().find_map(|(run, gens)| {
+        let g = gens.last()?;
+        let mine = g["pid"].as_u64() == Some(pid as u64) && g["released"].is_null();
+        let ckpt = std::fs::read_dir(out.join("runs").join(&run).join("checkpoints"))
+            .map(|c| c.filter_map(Result::ok).any(|f| f.path().extension().is_some_and(|x| x == "ckpt")))
+            .unwrap_or(false);
+        (mine && ckpt).then_some(run)
+    })
+}
+
+fn wait_until<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let start = Instant::now();
+    loop {
+        if let Some(x) = f() {
+            return x;
+        }
+        assert!(start.elapsed() < Duration::from_secs(300), "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn cluster_three_workers_one_killed_end_like_one_process() {
+    let tmp = temp();
+    let spec = write_spec(tmp.path(), "grid.toml", CLUSTER_SPEC);
+    let expected = reference_index(tmp.path(), &spec);
+    let out = tmp.path().join("shared");
+    let stale = ["--stale-after", "2"];
+    let mut workers: Vec<_> = (0..3).map(|_| worker(&spec, &out, &stale)).collect();
+    // Kill the first one as soon as it is part-way through a run.
+    let victim = workers[0].id();
+    let run = wait_until("a run part-way", || holds_run_with_checkpoint(&out, victim));
+    workers[0].kill().unwrap();
+    for w in &mut workers {
+        let _ = w.wait().unwrap();
+    }
+    let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let line = index.lines().find(|l| l.starts_with(&format!("{run},"))).unwrap();
+    // Taken over by a live worker once stale, or left for the rerun.
+    assert!(
+        line.contains(",done,") || line.contains(",running,") || line.contains(",interrupted,"),
+        "{line}"
+    );
+    // The rerun, once the killed worker's claim is stale, finishes it.
+    std::thread::sleep(Duration::from_millis(2500));
+    let o = rodflow(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--stale-after", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let got = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(got == expected, "runs.csv differs:\n{expected}\n---\n{got}");
+    assert!(check_claim_records(&out) >= 1, "the killed worker's run was not taken over");
+    // Its run went on from a checkpoint.
+    let log = std::fs::read_to_string(out.join("runs").join(&run).join("log.txt")).unwrap();
+    assert!(log.contains("resuming"), "{log}");
+    // Every run was done by one of the workers.
+    let pids: std::collections::BTreeSet<u64> = claims_of(&out)
+        .iter()
+        .flat_map(|(_, g)| g.iter().map(|c| c["pid"].as_u64().unwrap()))
+        .collect();
+    assert!(pids.len() >= 3, "{pids:?}");
+    let status = rodflow(&["sweep", out.to_str().unwrap(), "--status"]);
+    assert!(text(&status).contains("6 runs: 6 done, 0 running"), "{}", text(&status));
+}
+
+#[test]
+fn cluster_a_stale_claim_is_taken_over_and_its_stalled_owner_gives_up() {
+    let tmp = temp();
+    let one = CLUSTER_SPEC
+        .replace("particles.aspect_ratio = [1.0, 2.0]\n", "")
+        .replace("[0.1, 0.2, 0.3]", "[0.1]")
+        .replace("strain = 2.0", "strain = 3.0");
+    let spec = write_spec(tmp.path(), "one.toml", &one);
+    let expected = reference_index(tmp.path(), &spec);
+    let out = tmp.path().join("shared");
+    let a = worker(&spec, &out, &["--stale-after", "8"]);
+    let run = wait_until("a run part-way", || holds_run_with_checkpoint(&out, a.id()));
+    // Stall A, and age its claim past the threshold.
+    let kill = |sig: &str, pid: u32| {
+        assert!(Command::new("kill").args([sig, &pid.to_string()]).status().unwrap().success());
+    };
+    kill("-STOP", a.id());
+    let path = out.join("claims").join(&run).join("0.json");
+    let mut claim: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    claim["heartbeat"] = (claim["heartbeat"].as_f64().unwrap() - 1000.0).into();
+    std::fs::write(&path, serde_json::to_string_pretty(&claim).unwrap()).unwrap();
+    let status = rodflow(&["sweep", out.to_str().unwrap(), "--status", "--stale-after", "8"]);
+    assert!(text(&status).contains("1 interrupted"), "{}", text(&status));
+    // B takes the run over and finishes it.
+    let o = rodflow(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--stale-after", "8"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    let gens = claims_of(&out).pop().unwrap().1;
+    assert_eq!(gens.len(), 2, "{gens:?}");
+    assert_ne!(gens[0]["pid"], gens[1]["pid"]);
+    // A wakes up, finds its claim gone, stops without recording anything.
+    kill("-CONT", a.id());
+    let a = a.wait_with_output().unwrap();
+    let log = std::fs::read_to_string(out.join("runs").join(&run).join("log.txt")).unwrap();
+    assert!(log.contains("abandoned: another worker took the run over"), "{log}\n{}", text(&a));
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), serde_json::to_string_pretty(&claim).unwrap());
+    assert_eq!(claims_of(&out).pop().unwrap().1.len(), 2);
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    check_claim_records(&out);
+}
+
+#[test]
+fn cluster_job_array_script_for_every_task() {
+    let tmp = temp();
+    let spec = write_spec(tmp.path(), "grid.toml", CLUSTER_SPEC);
+    let expected = reference_index(tmp.path(), &spec);
+    let out = tmp.path().join("array");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/cluster/slurm-array.sh");
+    // As Slurm sets them for `--array=1-3`: tasks 1, 2, 3 at once.
+    let tasks: Vec<_> = (1..=3)
+        .map(|id| {
+            Command::new("bash")
+                .arg(&script)
+                .env("SLURM_SUBMIT_DIR", tmp.path())
+                .env("SLURM_ARRAY_JOB_ID", "4242")
+                .env("SLURM_ARRAY_TASK_ID", id.to_string())
+                .env("SLURM_ARRAY_TASK_MIN", "1")
+                .env("SLURM_ARRAY_TASK_MAX", "3")
+                .env("SLURM_ARRAY_TASK_STEP", "1")
+                .env("SLURM_ARRAY_TASK_COUNT", "3")
+                .env("SWEEP", &spec)
+                .env("OUT", &out)
+                .env("RODFLOW", BIN)
+                .output_async()
+        })
+        .collect();
+    let mut shards = Vec::new();
+    for t in tasks {
+        let o = t.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        let t = text(&o);
+        let shard = t.lines().find(|l| l.contains("0-based")).unwrap_or_default();
+        assert!(shard.contains("from SLURM_ARRAY_TASK_*"), "{t}");
+        shards.push(shard[shard.find("shard").unwrap()..].to_string());
+    }
+    shards.sort();
+    assert!(shards[0].contains("shard 0 of 3") && shards[2].contains("shard 2 of 3"), "{shards:?}");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    // Each run was claimed once: the shards do not overlap.
+    for (run, gens) in claims_of(&out) {
+        assert_eq!(gens.len(), 1, "{run}: {gens:?}");
+    }
+}
+
+trait Async {
+    fn output_async(&mut self) -> std::process::Child;
+}
+
+impl Async for Command {
+    fn output_async(&mut self) -> std::process::Child {
+        self.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+    }
+}
+
+#[cfg(feature = "mpi")]
+#[test]
+fn cluster_mpirun_three_ranks_sigtermed_and_rerun() {
+    let tmp = temp();
+    let spec = write_spec(tmp.path(), "grid.toml", CLUSTER_SPEC);
+    let expected = reference_index(tmp.path(), &spec);
+    let out = tmp.path().join("mpi");
+    let mpirun = |out: &Path| {
+        Command::new("mpirun")
+            .args(["--allow-run-as-root", "--oversubscribe", "-np", "3", BIN, "sweep"])
+            .args([spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("mpirun (OpenMPI) on the PATH")
+    };
+    let job = mpirun(&out);
+    // SIGTERM to the job once two ranks are part-way through runs.
+    wait_until("two runs part-way", || {
+        let n = claims_of(&out)
+            .iter()
+            .filter(|(run, g)| {
+                g.last().is_some_and(|c| c["released"].is_null())
+                    && std::fs::read_dir(out.join("runs").join(run).join("checkpoints"))
+                        .map(|c| c.count() > 0)
+                        .unwrap_or(false)
+            })
+            .count();
+        (n >= 2).then_some(())
+    });
+    assert!(Command::new("kill").args(["-TERM", &job.id().to_string()]).status().unwrap().success());
+    let o = job.wait_with_output().unwrap();
+    assert!(!o.status.success(), "{}", text(&o));
+    let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert!(index.contains(",interrupted,"), "{index}\n{}", text(&o));
+    let o = mpirun(&out).wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    assert!(text(&o).contains("6 of 6 runs done"), "{}", text(&o));
+    check_claim_records(&out);
+    let pids: std::collections::BTreeSet<u64> = claims_of(&out)
+        .iter()
+        .flat_map(|(_, g)| g.iter().map(|c| c["pid"].as_u64().unwrap()))
+        .collect();
+    assert!(pids.len() >= 3, "every rank ran something: {pids:?}");
 }

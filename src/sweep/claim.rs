@@ -11,7 +11,9 @@
 //! filesystems and on NFS), so of two workers claiming at once exactly one
 //! succeeds. It may do so only when there is no generation yet, or when
 //! the current one is released or *stale*: its heartbeat is older than the
-//! threshold ([`DEFAULT_STALE_AFTER`], `--stale-after`).
+//! threshold ([`DEFAULT_STALE_AFTER`], `--stale-after`), or its owner is
+//! a process of the same host that no longer exists (a worker killed on a
+//! workstation is taken over at once, not after the threshold).
 //!
 //! Only the owner ever writes its generation's file: it refreshes the
 //! heartbeat (and the run's progress) every [`heartbeat_interval`] by an
@@ -104,9 +106,19 @@ pub struct ClaimRecord {
 }
 
 impl ClaimRecord {
-    /// Neither released nor stale at `now`.
-    pub fn live(&self, now: f64, stale_after: Duration) -> bool {
-        self.released.is_none() && now - self.heartbeat <= stale_after.as_secs_f64()
+    /// Neither released nor stale at `now`, as seen by `me`: a claim of a
+    /// process of this host that no longer exists (killed) is dead at once
+    /// (where `/proc` shows the processes).
+    pub fn live(&self, now: f64, stale_after: Duration, me: &Worker) -> bool {
+        if self.released.is_some() || now - self.heartbeat > stale_after.as_secs_f64() {
+            return false;
+        }
+        let proc = Path::new("/proc");
+        let gone = self.host == me.host
+            && self.pid != me.pid
+            && proc.join("self").exists()
+            && !proc.join(self.pid.to_string()).exists();
+        !gone
     }
 }
 
@@ -194,7 +206,7 @@ impl Claims {
     /// Whether some worker holds `run` now (a live claim).
     pub fn held(&self, run: &str) -> Option<ClaimRecord> {
         self.current(run)
-            .filter(|c| c.live(now(), self.stale_after))
+            .filter(|c| c.live(now(), self.stale_after, &self.worker))
     }
 
     /// Claim `run` if no live claim holds it; `Ok(None)` if one does (or
@@ -205,7 +217,7 @@ impl Claims {
         let t = now();
         let generation = match history(&dir).pop() {
             None => 0,
-            Some(c) if !c.live(t, self.stale_after) => c.generation + 1,
+            Some(c) if !c.live(t, self.stale_after, &self.worker) => c.generation + 1,
             Some(_) => return Ok(None),
         };
         // A generation file that exists but could not be read (being

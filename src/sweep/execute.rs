@@ -64,12 +64,39 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
         lost: lost.clone(),
         last_beat: Instant::now(),
     });
-    let (status, error) = execute(run, i, &dir, cx.threads, &stop, &lost, cx.shared, cx.monitor);
+    let (mut status, mut error) = execute(run, i, &dir, cx.threads, &stop, cx.shared, cx.monitor);
     let active = {
         let mut active = cx.shared.active.lock().expect("active");
         let k = active.iter().position(|a| a.slot == i).expect("registered");
         active.swap_remove(k)
     };
+    if lost.load(Ordering::SeqCst) || active.claim.lost() {
+        // The new owner records the run (the same result: runs are
+        // deterministic); nothing of it is this worker's to write.
+        log(&dir, "abandoned: another worker took the run over");
+        cx.monitor.message(
+            &run.name,
+            "warning: another worker took this run over (this one missed its heartbeats \
+             past the stale threshold): abandoned here, nothing recorded",
+        );
+        (status, error) = (Status::Running, None);
+    } else {
+        if let Some(e) = &error {
+            cx.monitor.message(&run.name, &format!("failed: {e}"));
+        }
+        if matches!(status, Status::Done | Status::Failed) {
+            let record = Record {
+                status,
+                error: error.clone(),
+                config_hash: hash.clone(),
+            };
+            let text = serde_json::to_string_pretty(&record).expect("json") + "\n";
+            if let Err(e) = write_atomic(&dir.join(RECORD), text.as_bytes()) {
+                cx.monitor
+                    .message(&run.name, &format!("warning: writing {RECORD}: {e}"));
+            }
+        }
+    }
     let fraction = {
         let mut slots = cx.shared.slots.lock().expect("slots");
         let s = &mut slots[i];
@@ -86,6 +113,17 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
             .message(&run.name, &format!("warning: releasing the claim: {e}"));
     }
     Attempt::Ran
+}
+
+/// A line in the run's `log.txt`.
+fn log(dir: &Path, text: &str) {
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("log.txt"))
+    {
+        let _ = writeln!(f, "{text}");
+    }
 }
 
 /// Tells the sweep how far one run has come, and logs its messages.
@@ -132,16 +170,13 @@ fn resume_sets(config: &Config) -> Vec<String> {
         .collect()
 }
 
-/// Run or resume `run` in `dir` and record how it ended (unless the claim
-/// was `lost` meanwhile: then the new owner records it).
-#[allow(clippy::too_many_arguments)]
+/// Run or resume `run` in `dir`: how it ended.
 fn execute(
     run: &PlannedRun,
     slot: usize,
     dir: &Path,
     threads: usize,
     stop: &Arc<AtomicBool>,
-    lost: &AtomicBool,
     shared: &Shared,
     sweep: &dyn SweepMonitor,
 ) -> (Status, Option<String>) {
@@ -185,24 +220,8 @@ fn execute(
             (Status::Failed, Some(format!("panic: {what}")))
         }
     };
-    if lost.load(Ordering::SeqCst) {
-        monitor.message("abandoned: another worker took the run over");
-        return (Status::Running, None);
-    }
     if let Some(e) = &error {
         monitor.message(&format!("failed: {e}"));
-        sweep.message(&run.name, &format!("failed: {e}"));
-    }
-    if matches!(status, Status::Done | Status::Failed) {
-        let record = Record {
-            status,
-            error: error.clone(),
-            config_hash: disk::hash_of(&run.config),
-        };
-        let text = serde_json::to_string_pretty(&record).expect("json") + "\n";
-        if let Err(e) = write_atomic(&dir.join(RECORD), text.as_bytes()) {
-            sweep.message(&run.name, &format!("warning: writing {RECORD}: {e}"));
-        }
     }
     (status, error)
 }

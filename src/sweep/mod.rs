@@ -409,6 +409,7 @@ fn heartbeats(
     monitor: &dyn SweepMonitor,
     runs: &[PlannedRun],
 ) {
+    // (A lost claim is reported by the run's thread when the run stops.)
     let mut active = shared.active.lock().expect("active");
     for a in active.iter_mut() {
         if stopping {
@@ -424,11 +425,6 @@ fn heartbeats(
             Ok(false) => {
                 a.lost.store(true, Ordering::SeqCst);
                 a.stop.store(true, Ordering::SeqCst);
-                monitor.message(
-                    &runs[a.slot].name,
-                    "warning: another worker took this run over (this one missed its \
-                     heartbeats past the stale threshold): abandoned here, nothing recorded",
-                );
             }
             Err(e) => monitor.message(
                 &runs[a.slot].name,
