@@ -454,7 +454,13 @@ acf_window = 0.3
 
 fn worker(spec: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
     Command::new(BIN)
-        .args(["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args([
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -504,7 +510,10 @@ fn check_claim_records(out: &Path) -> usize {
             }
         }
         let last = gens.last().unwrap();
-        assert!(last["released"].is_f64(), "{run}: last claim not released: {last}");
+        assert!(
+            last["released"].is_f64(),
+            "{run}: last claim not released: {last}"
+        );
     }
     taken_over
 }
@@ -522,7 +531,10 @@ fn holds_run_with_checkpoint(out: &Path, pid: u32) -> Option<String> {
         let g = gens.last()?;
         let mine = g["pid"].as_u64() == Some(pid as u64) && g["released"].is_null();
         let ckpt = std::fs::read_dir(out.join("runs").join(&run).join("checkpoints"))
-            .map(|c| c.filter_map(Result::ok).any(|f| f.path().extension().is_some_and(|x| x == "ckpt")))
+            .map(|c| {
+                c.filter_map(Result::ok)
+                    .any(|f| f.path().extension().is_some_and(|x| x == "ckpt"))
+            })
             .unwrap_or(false);
         (mine && ckpt).then_some(run)
     })
@@ -534,7 +546,10 @@ fn wait_until<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
         if let Some(x) = f() {
             return x;
         }
-        assert!(start.elapsed() < Duration::from_secs(300), "timed out waiting for {what}");
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "timed out waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -555,7 +570,10 @@ fn cluster_three_workers_one_killed_end_like_one_process() {
         let _ = w.wait().unwrap();
     }
     let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
-    let line = index.lines().find(|l| l.starts_with(&format!("{run},"))).unwrap();
+    let line = index
+        .lines()
+        .find(|l| l.starts_with(&format!("{run},")))
+        .unwrap();
     // Taken over by a live worker once stale, or left for the rerun.
     assert!(
         line.contains(",done,") || line.contains(",running,") || line.contains(",interrupted,"),
@@ -563,11 +581,22 @@ fn cluster_three_workers_one_killed_end_like_one_process() {
     );
     // The rerun, once the killed worker's claim is stale, finishes it.
     std::thread::sleep(Duration::from_millis(2500));
-    let o = rodflow(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--stale-after", "2"]);
+    let o = rodflow(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--stale-after",
+        "2",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let got = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     assert!(got == expected, "runs.csv differs:\n{expected}\n---\n{got}");
-    assert!(check_claim_records(&out) >= 1, "the killed worker's run was not taken over");
+    assert!(
+        check_claim_records(&out) >= 1,
+        "the killed worker's run was not taken over"
+    );
     // Its run went on from a checkpoint.
     let log = std::fs::read_to_string(out.join("runs").join(&run).join("log.txt")).unwrap();
     assert!(log.contains("resuming"), "{log}");
@@ -578,7 +607,11 @@ fn cluster_three_workers_one_killed_end_like_one_process() {
         .collect();
     assert!(pids.len() >= 3, "{pids:?}");
     let status = rodflow(&["sweep", out.to_str().unwrap(), "--status"]);
-    assert!(text(&status).contains("6 runs: 6 done, 0 running"), "{}", text(&status));
+    assert!(
+        text(&status).contains("6 runs: 6 done, 0 running"),
+        "{}",
+        text(&status)
+    );
 }
 
 #[test]
@@ -595,7 +628,11 @@ fn cluster_a_stale_claim_is_taken_over_and_its_stalled_owner_gives_up() {
     let run = wait_until("a run part-way", || holds_run_with_checkpoint(&out, a.id()));
     // Stall A, and age its claim past the threshold.
     let kill = |sig: &str, pid: u32| {
-        assert!(Command::new("kill").args([sig, &pid.to_string()]).status().unwrap().success());
+        assert!(Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .unwrap()
+            .success());
     };
     kill("-STOP", a.id());
     let path = out.join("claims").join(&run).join("0.json");
@@ -603,12 +640,29 @@ fn cluster_a_stale_claim_is_taken_over_and_its_stalled_owner_gives_up() {
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     claim["heartbeat"] = (claim["heartbeat"].as_f64().unwrap() - 1000.0).into();
     std::fs::write(&path, serde_json::to_string_pretty(&claim).unwrap()).unwrap();
-    let status = rodflow(&["sweep", out.to_str().unwrap(), "--status", "--stale-after", "8"]);
+    let status = rodflow(&[
+        "sweep",
+        out.to_str().unwrap(),
+        "--status",
+        "--stale-after",
+        "8",
+    ]);
     assert!(text(&status).contains("1 interrupted"), "{}", text(&status));
     // B takes the run over and finishes it.
-    let o = rodflow(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--stale-after", "8"]);
+    let o = rodflow(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--stale-after",
+        "8",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
-    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        expected
+    );
     let gens = claims_of(&out).pop().unwrap().1;
     assert_eq!(gens.len(), 2, "{gens:?}");
     assert_ne!(gens[0]["pid"], gens[1]["pid"]);
@@ -616,10 +670,20 @@ fn cluster_a_stale_claim_is_taken_over_and_its_stalled_owner_gives_up() {
     kill("-CONT", a.id());
     let a = a.wait_with_output().unwrap();
     let log = std::fs::read_to_string(out.join("runs").join(&run).join("log.txt")).unwrap();
-    assert!(log.contains("abandoned: another worker took the run over"), "{log}\n{}", text(&a));
-    assert_eq!(std::fs::read_to_string(&path).unwrap(), serde_json::to_string_pretty(&claim).unwrap());
+    assert!(
+        log.contains("abandoned: another worker took the run over"),
+        "{log}\n{}",
+        text(&a)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&path).unwrap(),
+        serde_json::to_string_pretty(&claim).unwrap()
+    );
     assert_eq!(claims_of(&out).pop().unwrap().1.len(), 2);
-    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        expected
+    );
     check_claim_records(&out);
 }
 
@@ -653,13 +717,22 @@ fn cluster_job_array_script_for_every_task() {
         let o = t.wait_with_output().unwrap();
         assert!(o.status.success(), "{}", text(&o));
         let t = text(&o);
-        let shard = t.lines().find(|l| l.contains("0-based")).unwrap_or_default();
+        let shard = t
+            .lines()
+            .find(|l| l.contains("0-based"))
+            .unwrap_or_default();
         assert!(shard.contains("from SLURM_ARRAY_TASK_*"), "{t}");
         shards.push(shard[shard.find("shard").unwrap()..].to_string());
     }
     shards.sort();
-    assert!(shards[0].contains("shard 0 of 3") && shards[2].contains("shard 2 of 3"), "{shards:?}");
-    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    assert!(
+        shards[0].contains("shard 0 of 3") && shards[2].contains("shard 2 of 3"),
+        "{shards:?}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        expected
+    );
     // Each run was claimed once: the shards do not overlap.
     for (run, gens) in claims_of(&out) {
         assert_eq!(gens.len(), 1, "{run}: {gens:?}");
@@ -672,7 +745,10 @@ trait Async {
 
 impl Async for Command {
     fn output_async(&mut self) -> std::process::Child {
-        self.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+        self.stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
     }
 }
 
@@ -685,8 +761,20 @@ fn cluster_mpirun_three_ranks_sigtermed_and_rerun() {
     let out = tmp.path().join("mpi");
     let mpirun = |out: &Path| {
         Command::new("mpirun")
-            .args(["--allow-run-as-root", "--oversubscribe", "-np", "3", BIN, "sweep"])
-            .args([spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+            .args([
+                "--allow-run-as-root",
+                "--oversubscribe",
+                "-np",
+                "3",
+                BIN,
+                "sweep",
+            ])
+            .args([
+                spec.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -706,14 +794,21 @@ fn cluster_mpirun_three_ranks_sigtermed_and_rerun() {
             .count();
         (n >= 2).then_some(())
     });
-    assert!(Command::new("kill").args(["-TERM", &job.id().to_string()]).status().unwrap().success());
+    assert!(Command::new("kill")
+        .args(["-TERM", &job.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
     let o = job.wait_with_output().unwrap();
     assert!(!o.status.success(), "{}", text(&o));
     let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     assert!(index.contains(",interrupted,"), "{index}\n{}", text(&o));
     let o = mpirun(&out).wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), expected);
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        expected
+    );
     assert!(text(&o).contains("6 of 6 runs done"), "{}", text(&o));
     check_claim_records(&out);
     let pids: std::collections::BTreeSet<u64> = claims_of(&out)

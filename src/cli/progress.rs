@@ -49,13 +49,7 @@ fn status(p: &Progress) -> String {
 }
 
 /// Seconds as `h:mm:ss` (`?` when unknown).
-pub fn hms(s: f64) -> String {
-    if !s.is_finite() {
-        return "?".into();
-    }
-    let s = s.round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
-}
+pub use crate::sweep::status::hms;
 
 impl Monitor for Terminal {
     fn message(&mut self, text: &str) {

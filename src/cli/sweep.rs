@@ -219,9 +219,14 @@ pub fn status(path: &Path, out: Option<PathBuf>, stale_after: Duration) -> Resul
 /// with PMI/PMIx).
 #[cfg(feature = "mpi")]
 fn under_mpi() -> bool {
-    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some())
+    [
+        "OMPI_COMM_WORLD_SIZE",
+        "PMI_SIZE",
+        "PMIX_RANK",
+        "MPI_LOCALNRANKS",
+    ]
+    .iter()
+    .any(|v| std::env::var_os(v).is_some())
 }
 
 /// `rodflow sweep FILE`.
@@ -239,8 +244,8 @@ pub fn sweep(request: Request) -> Result<Ended, Report> {
     } = request;
     let (spec, runs, text, name) = read_spec(&file)?;
     let out = out.unwrap_or_else(|| sweep::default_dir(&file));
-    let shard = sweep::Shard::resolve(task, of, |v| std::env::var(v).ok())
-        .map_err(|e| miette!("{e}"))?;
+    let shard =
+        sweep::Shard::resolve(task, of, |v| std::env::var(v).ok()).map_err(|e| miette!("{e}"))?;
     #[cfg(feature = "mpi")]
     let mpi = under_mpi();
     #[cfg(not(feature = "mpi"))]
@@ -253,7 +258,12 @@ pub fn sweep(request: Request) -> Result<Ended, Report> {
         .unwrap_or(0);
     let quiet = quiet || rank != 0;
     if !quiet {
-        let mut what = format!("sweep {}: {} runs into {}", file.display(), runs.len(), out.display());
+        let mut what = format!(
+            "sweep {}: {} runs into {}",
+            file.display(),
+            runs.len(),
+            out.display()
+        );
         if let Some((s, from)) = shard {
             what += &format!(", shard {} of {} (0-based, from {from})", s.task, s.of);
         }
@@ -325,7 +335,11 @@ pub fn sweep(request: Request) -> Result<Ended, Report> {
         return Ok(Ended::Interrupted);
     }
     if outcome.rank != 0 {
-        return Ok(if failed > 0 { Ended::WithFailures } else { Ended::Complete });
+        return Ok(if failed > 0 {
+            Ended::WithFailures
+        } else {
+            Ended::Complete
+        });
     }
     if failed > 0 {
         println!(

@@ -1,7 +1,9 @@
 //! One attempt at one run of a sweep: claim it, run or resume it, record
 //! how it ended, let it go.
 
-use super::{disk, Active, Attempt, Context, PlannedRun, Record, Shared, Status, SweepMonitor, RECORD};
+use super::{
+    disk, Active, Attempt, Context, PlannedRun, Record, Shared, Status, SweepMonitor, RECORD,
+};
 use crate::config::Config;
 use crate::error::RunError;
 use crate::io::{checkpoint, write_atomic};

@@ -252,10 +252,11 @@ fn prepare(
     disk::Plan::of(runs, spec.threads_per_run.max(1))
         .write(out)
         .map_err(io_error(format!("writing {}/plan.json", out.display())))?;
-    let costs: Vec<f64> = runs.iter().map(|r| cost::estimated_seconds(&r.config)).collect();
-    let shard_of = options
-        .shard
-        .map(|s| (s, shard::assign(&costs, s.of)));
+    let costs: Vec<f64> = runs
+        .iter()
+        .map(|r| cost::estimated_seconds(&r.config))
+        .collect();
+    let shard_of = options.shard.map(|s| (s, shard::assign(&costs, s.of)));
     let mut order: Vec<usize> = (0..runs.len())
         .filter(|&i| shard_of.as_ref().is_none_or(|(s, of)| of[i] == s.task))
         .filter(|&i| {
@@ -277,7 +278,10 @@ fn in_shard(runs: &[PlannedRun], shard: Option<Shard>) -> Vec<usize> {
     match shard {
         None => (0..runs.len()).collect(),
         Some(s) => {
-            let costs: Vec<f64> = runs.iter().map(|r| cost::estimated_seconds(&r.config)).collect();
+            let costs: Vec<f64> = runs
+                .iter()
+                .map(|r| cost::estimated_seconds(&r.config))
+                .collect();
             let of = shard::assign(&costs, s.of);
             (0..runs.len()).filter(|&i| of[i] == s.task).collect()
         }
@@ -392,7 +396,13 @@ fn drive(
     Ok(SweepOutcome {
         runs: in_shard(runs, options.shard)
             .into_iter()
-            .map(|i| (runs[i].name.clone(), slots[i].status, slots[i].error.clone()))
+            .map(|i| {
+                (
+                    runs[i].name.clone(),
+                    slots[i].status,
+                    slots[i].error.clone(),
+                )
+            })
             .collect(),
         interrupted: stop.load(Ordering::SeqCst),
         rank,

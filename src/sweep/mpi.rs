@@ -14,7 +14,9 @@
 //! then ends. Rank 0 ends once every rank has had its -1.
 
 use super::work::{Attempt, Queue, WorkSource};
-use super::{drive, prepare, Quiet, SweepError, SweepMonitor, SweepOptions, SweepOutcome, SweepSpec};
+use super::{
+    drive, prepare, Quiet, SweepError, SweepMonitor, SweepOptions, SweepOutcome, SweepSpec,
+};
 use ::mpi::topology::{Communicator, SimpleCommunicator};
 use ::mpi::traits::*;
 use std::path::Path;
@@ -65,7 +67,16 @@ pub fn run(
             state: Mutex::new(RankState::default()),
             changed: Condvar::new(),
         };
-        drive(spec, &runs, out, options, &Quiet, &rank_source, Some(1), (rank, size))
+        drive(
+            spec,
+            &runs,
+            out,
+            options,
+            &Quiet,
+            &rank_source,
+            Some(1),
+            (rank, size),
+        )
     };
     // Every rank has finished with the directory before rank 0 returns
     // (and writes the final index).
@@ -87,7 +98,7 @@ unsafe impl Sync for Hub<'_> {}
 
 impl WorkSource for Hub<'_> {
     fn next(&self) -> Option<usize> {
-        self.queue.lock().expect("queue").next()
+        self.queue.lock().expect("queue").pop()
     }
 
     fn report(&self, run: usize, attempt: Attempt) {
@@ -106,7 +117,7 @@ impl WorkSource for Hub<'_> {
             let answer = if leaving || stopping {
                 None
             } else {
-                queue.next()
+                queue.pop()
             };
             drop(queue);
             let answer = answer.map_or(-1, |i| i as i64);

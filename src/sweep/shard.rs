@@ -62,10 +62,14 @@ impl Shard {
         let number = |name: &str| -> Result<Option<usize>, ShardError> {
             match var(name) {
                 None => Ok(None),
-                Some(v) => v.trim().parse().map(Some).map_err(|_| ShardError::Environment {
-                    variable: name.into(),
-                    value: v,
-                }),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| ShardError::Environment {
+                        variable: name.into(),
+                        value: v,
+                    }),
             }
         };
         let (Some(id), Some(count)) = (
@@ -133,7 +137,7 @@ mod tests {
             ("SLURM_ARRAY_TASK_COUNT", "8"),
         ]);
         assert_eq!(
-            Shard::resolve(None, None, &slurm).unwrap().unwrap().0,
+            Shard::resolve(None, None, slurm).unwrap().unwrap().0,
             Shard { task: 4, of: 8 }
         );
         let stepped = env(&[
@@ -148,7 +152,7 @@ mod tests {
         );
         // The command line wins; none at all is no shard.
         assert_eq!(
-            Shard::resolve(Some(0), Some(2), &slurm).unwrap().unwrap().0,
+            Shard::resolve(Some(0), Some(2), slurm).unwrap().unwrap().0,
             Shard { task: 0, of: 2 }
         );
         assert_eq!(Shard::resolve(None, None, |_| None).unwrap(), None);
@@ -160,7 +164,10 @@ mod tests {
             Shard::resolve(Some(1), None, |_| None).unwrap_err(),
             ShardError::Half
         );
-        let bad = env(&[("SLURM_ARRAY_TASK_ID", "x"), ("SLURM_ARRAY_TASK_COUNT", "2")]);
+        let bad = env(&[
+            ("SLURM_ARRAY_TASK_ID", "x"),
+            ("SLURM_ARRAY_TASK_COUNT", "2"),
+        ]);
         assert!(matches!(
             Shard::resolve(None, None, bad).unwrap_err(),
             ShardError::Environment { .. }

@@ -77,10 +77,10 @@ pub fn read(dir: &Path, stale_after: Duration) -> Result<StatusReport, String> {
     })
 }
 
-/// `h:mm:ss` (`-` when not finite).
+/// `h:mm:ss` (`?` when unknown).
 pub fn hms(seconds: f64) -> String {
     if !seconds.is_finite() || seconds < 0.0 {
-        return "-".into();
+        return "?".into();
     }
     let s = seconds.round() as u64;
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
@@ -148,13 +148,13 @@ impl StatusReport {
                 interrupted.join(", ")
             );
         }
-        let _ = write!(
-            t,
-            "work left: {} on one core (estimated); ",
-            hms(self.left)
-        );
+        let _ = write!(t, "work left: {} on one core (estimated); ", hms(self.left));
         if self.workers == 0 {
-            let _ = writeln!(t, "no worker is active (claims stale after {} s)", self.stale_after.as_secs());
+            let _ = writeln!(
+                t,
+                "no worker is active (claims stale after {} s)",
+                self.stale_after.as_secs()
+            );
         } else {
             let _ = writeln!(
                 t,

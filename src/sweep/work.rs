@@ -54,7 +54,7 @@ impl Queue {
         }
     }
 
-    pub fn next(&mut self) -> Option<usize> {
+    pub fn pop(&mut self) -> Option<usize> {
         if self.order.is_empty() && self.ran_in_pass && !self.held.is_empty() {
             self.order = std::mem::take(&mut self.held).into();
             self.ran_in_pass = false;
@@ -93,7 +93,7 @@ pub struct Local(pub Mutex<Queue>);
 
 impl WorkSource for Local {
     fn next(&self) -> Option<usize> {
-        self.0.lock().expect("queue").next()
+        self.0.lock().expect("queue").pop()
     }
     fn report(&self, run: usize, attempt: Attempt) {
         self.0.lock().expect("queue").report(run, attempt);
@@ -107,16 +107,16 @@ mod tests {
     #[test]
     fn held_runs_come_back_after_a_pass_that_ran_something() {
         let mut q = Queue::new(vec![3, 1, 2]);
-        assert_eq!(q.next(), Some(3));
+        assert_eq!(q.pop(), Some(3));
         q.report(3, Attempt::Held);
-        assert_eq!(q.next(), Some(1));
+        assert_eq!(q.pop(), Some(1));
         q.report(1, Attempt::Ran);
-        assert_eq!(q.next(), Some(2));
+        assert_eq!(q.pop(), Some(2));
         q.report(2, Attempt::Settled);
         // 3 again: something ran since it was held.
-        assert_eq!(q.next(), Some(3));
+        assert_eq!(q.pop(), Some(3));
         q.report(3, Attempt::Held);
         // Nothing ran in that pass: done.
-        assert_eq!(q.next(), None);
+        assert_eq!(q.pop(), None);
     }
 }
