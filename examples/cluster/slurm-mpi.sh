@@ -34,12 +34,15 @@ cd "${SLURM_SUBMIT_DIR:-.}"
 SWEEP=${SWEEP:-examples/paper-sweep.toml}
 OUT=${OUT:-sweeps/$(basename "$SWEEP" .toml)}
 RODFLOW=${RODFLOW:-rodflow}
-# srun starts the ranks where Slurm's MPI plugin is set up (PMIx); where
-# it is not, mpirun works inside the allocation as well:
+# srun starts the ranks through Slurm's PMIx plugin (`srun --mpi=list`
+# shows what your Slurm has; SRUN_MPI=--mpi=pmi2, say, picks another). With
+# no MPI plugin the ranks would not see each other: each would work as an
+# independent worker (claims keep that correct, just without rank 0's
+# longest-first dispatch). mpirun works inside the allocation as well:
 #   mpirun -n "$SLURM_NTASKS" "$RODFLOW" sweep "$SWEEP" --out "$OUT"
 LAUNCH=${LAUNCH:-srun}
 if [ "$LAUNCH" = srun ]; then
-    exec srun "$RODFLOW" sweep "$SWEEP" --out "$OUT"
+    exec srun ${SRUN_MPI:---mpi=pmix} "$RODFLOW" sweep "$SWEEP" --out "$OUT"
 else
     exec mpirun -n "${SLURM_NTASKS:-2}" ${MPIRUN_FLAGS:-} "$RODFLOW" sweep "$SWEEP" --out "$OUT"
 fi
