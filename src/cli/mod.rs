@@ -158,6 +158,10 @@ pub enum Command {
         /// `rodflow run`.
         #[arg(long, value_name = "CHECKPOINT")]
         state: Option<PathBuf>,
+        /// Time with this Verlet skin instead (in d; the list is rebuilt
+        /// before timing): for choosing `neighbour.skin`.
+        #[arg(long, value_name = "D")]
+        skin: Option<f64>,
     },
 }
 
@@ -338,6 +342,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             json,
             lammps_data,
             state,
+            skin,
         } => {
             let workload = crate::bench::Workload {
                 particles,
@@ -351,9 +356,14 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 Some(from) => Some(load_checkpoint(&from)?.1.sim),
                 None => None,
             };
+            if let Some(s) = skin {
+                if !(s > 0.0 && s <= 5.0) {
+                    return Err(miette!("--skin {s}: allowed is 0 < skin <= 5 (in units of d)").into());
+                }
+            }
             bench(
                 &workload,
-                state,
+                (state, skin),
                 (steps, measure_every),
                 repeats.max(1),
                 json,
@@ -365,7 +375,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
 
 fn bench(
     workload: &crate::bench::Workload,
-    state: Option<crate::Simulation>,
+    (state, skin): (Option<crate::Simulation>, Option<f64>),
     (steps, measure_every): (u64, u64),
     repeats: usize,
     json: bool,
@@ -398,6 +408,10 @@ fn bench(
                 workload.prepare().map_err(|e| miette!("{e}"))?
             }
         };
+        if let Some(skin) = skin {
+            sim.neighbours.skin = skin;
+            sim.neighbours.invalidate();
+        }
         if let Some(path) = lammps_data {
             let config = workload.config().map_err(|e| miette!("{e}"))?;
             let params = path.with_extension("params");

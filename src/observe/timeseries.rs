@@ -1,7 +1,8 @@
-//! The time series: per-step sums accumulated over each sampling interval
-//! and written as one row of `timeseries.csv`.
+//! The time series: sums over the measured steps of each sampling interval
+//! (every `output.measure_every_steps` and the row's own step) written as
+//! one row of `timeseries.csv`.
 //!
-//! Interval averages (every step counts): the stress and what is made of
+//! Interval averages (over the measured steps): the stress and what is made of
 //! it, `z`, the sliding fraction, the powers and their fractions. Values at
 //! the end of the interval: `Ly`, `phi`, the energies, the orientational
 //! order, the contact statistics beyond `z`, the velocity fluctuations and
