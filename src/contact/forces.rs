@@ -228,7 +228,7 @@ pub fn compute_forces<L: ContactLaw>(
         ),
     )
         .into_par_iter()
-        .with_min_len(512)
+        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
         .for_each(|((out, f, t), (v, l, e), (inv_m, inv_perp, inv_diff))| {
             // `v(t + dt/2) + F(t) dt/2m` (and `w` from `L + T dt/2`):
             // removes the half-step lag of the velocity-dependent forces.
@@ -462,7 +462,7 @@ fn kick_after_forces(p: &mut Particles, kick: f64) {
         ),
     )
         .into_par_iter()
-        .with_min_len(512)
+        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
         .for_each(|((v, l, w), (f, t, inv_m), (e, inv_perp, inv_diff))| {
             *v += *f * (kick * inv_m);
             *l += *t * kick;

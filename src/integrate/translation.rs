@@ -7,7 +7,14 @@ use crate::particles::{omega_from, Particles};
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
+/// Particles per chunk of the drift (a work item's unit).
 const MIN_LEN: usize = 512;
+
+/// Particles per parallel task of the per-particle passes: a parallel
+/// region costs some 10-30 us of wake-up and join, more than such a pass
+/// over a few thousand particles, so below about twice this they run on
+/// one thread (at N = 1e3 two threads were slower than one).
+pub const PARTICLES_PER_TASK: usize = 4096;
 
 /// The first half kick: `v += F/m h`, `L += T h`. The angular velocity
 /// `w` is left stale: the drift that always follows recomputes it from the
@@ -21,7 +28,7 @@ pub fn kick(p: &mut Particles, h: f64) {
         p.inv_mass.par_iter(),
     )
         .into_par_iter()
-        .with_min_len(MIN_LEN)
+        .with_min_len(PARTICLES_PER_TASK)
         .for_each(|(v, l, f, t, inv_m)| {
             *v += *f * (h * inv_m);
             *l += *t * h;
@@ -62,6 +69,7 @@ pub fn drift(
         ),
     )
         .into_par_iter()
+        .with_min_len(PARTICLES_PER_TASK / MIN_LEN)
         .enumerate()
         .map(|(c, ((x, v, u), (q, e, w), (l, inv_perp, inv_diff, h)))| {
             let chunk = DriftChunk {

@@ -121,7 +121,7 @@ impl NeighbourList {
             particles.half_length.par_iter(),
         )
             .into_par_iter()
-            .with_min_len(1024)
+            .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
             .map(|(u, e, e0, h)| u.length() + h * (*e - *e0).length())
             .reduce(|| 0.0, f64::max);
         let l = domain.lengths().to_array();

@@ -30,6 +30,7 @@ pub fn kinetic_tensor(
     partial.resize(n.div_ceil(CHUNK), ([[0.0; 3]; 3], 0.0));
     partial
         .par_iter_mut()
+        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK / CHUNK)
         .enumerate()
         .for_each(|(c, (t, erot))| {
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
