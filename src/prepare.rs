@@ -177,6 +177,11 @@ pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
         d.dt,
     )?;
     sim.max_overlap = config.run.max_overlap;
+    let skin = config.neighbour.skin;
+    sim.neighbours.skin_range = config
+        .neighbour
+        .adaptive_skin
+        .then_some((crate::neighbour::verlet::MIN_ADAPTIVE_SKIN.min(skin), skin));
     Ok(sim)
 }
 

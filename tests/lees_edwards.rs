@@ -41,8 +41,10 @@ fn check(toml: &str, steps: usize) {
     prepare::start_shear(&mut sim, &cfg);
     let (builds0, ly0) = (sim.neighbours.builds, sim.domain.ly);
     let mut crossings = 0;
+    let mut skins = BTreeSet::new();
     for step in 0..steps {
         sim.step().unwrap();
+        skins.insert(sim.neighbours.skin.to_bits());
         let listed = listed_contacts(&sim);
         let all = all_pairs_contacts(&sim);
         assert_eq!(
@@ -71,6 +73,8 @@ fn check(toml: &str, steps: usize) {
     );
     assert_ne!(sim.domain.ly, ly0, "the barostat must have moved L_y");
     assert_eq!(sim.neighbours.lost_contacts, 0);
+    // The adaptive skin (the default) changed along the way.
+    assert!(skins.len() > 1, "the skin did not adapt: {skins:?}");
 }
 
 #[test]

@@ -158,8 +158,8 @@ pub enum Command {
         /// `rodflow run`.
         #[arg(long, value_name = "CHECKPOINT")]
         state: Option<PathBuf>,
-        /// Time with this Verlet skin instead (in d; the list is rebuilt
-        /// before timing): for choosing `neighbour.skin`.
+        /// Time with this fixed Verlet skin instead (in d; the list is
+        /// rebuilt before timing, the skin does not adapt).
         #[arg(long, value_name = "D")]
         skin: Option<f64>,
     },
@@ -358,7 +358,9 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             };
             if let Some(s) = skin {
                 if !(s > 0.0 && s <= 5.0) {
-                    return Err(miette!("--skin {s}: allowed is 0 < skin <= 5 (in units of d)").into());
+                    return Err(
+                        miette!("--skin {s}: allowed is 0 < skin <= 5 (in units of d)").into(),
+                    );
                 }
             }
             bench(
@@ -410,6 +412,7 @@ fn bench(
         };
         if let Some(skin) = skin {
             sim.neighbours.skin = skin;
+            sim.neighbours.skin_range = None;
             sim.neighbours.invalidate();
         }
         if let Some(path) = lammps_data {

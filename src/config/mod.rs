@@ -111,11 +111,15 @@ impl Default for BoxConfig {
 #[serde(default, deny_unknown_fields)]
 pub struct NeighbourConfig {
     pub skin: f64,
+    pub adaptive_skin: bool,
 }
 
 impl Default for NeighbourConfig {
     fn default() -> Self {
-        Self { skin: 0.2 }
+        Self {
+            skin: 0.2,
+            adaptive_skin: true,
+        }
     }
 }
 

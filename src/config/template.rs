@@ -57,7 +57,12 @@ pub const DOCS: &[(&str, &str, &str)] = &[
     (
         "neighbour",
         "skin",
-        "Verlet skin added to the contact distance, in units of d",
+        "Verlet skin added to the contact distance, in units of d (the largest, if adaptive)",
+    ),
+    (
+        "neighbour",
+        "adaptive_skin",
+        "let the skin follow the motion (0.02 d to skin) for a rebuild every ~50 steps",
     ),
     (
         "preparation",

@@ -29,7 +29,7 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// checkpoint is refused with a clear message instead of misread.
 /// 2: per-pair dissipated power, distribution observers.
 /// 3: reciprocal masses and moments of inertia kept per particle.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
 #[derive(Debug, Error)]

@@ -154,6 +154,8 @@ impl Simulation {
         lap.lap(&mut self.timers.box_control);
 
         if self.neighbours.needs_rebuild(&self.particles, &self.domain) {
+            let steps = (self.neighbours.time_since_build / dt).round();
+            self.neighbours.adapt_skin(steps);
             self.neighbours.build(&self.particles, &self.domain)?;
             // Keep particles that are close in space close in memory.
             if self.neighbours.builds % SORT_EVERY_BUILDS == 0 {
