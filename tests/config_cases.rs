@@ -104,6 +104,71 @@ fn overrides_are_checked_like_the_file() {
     );
 }
 
+/// Among several `--set`, a wrong type is blamed on its own argument, with
+/// a label; an integer beyond 64 bits is called that.
+#[test]
+fn the_bad_one_of_several_overrides_is_pointed_at() {
+    let rodflow = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = rodflow(&[
+        "run",
+        "--set",
+        "run.strain=3",
+        "--set",
+        "contact.friction=abc",
+    ]);
+    assert!(e.contains("bad --set `contact.friction=abc`"), "{e}");
+    assert!(!e.contains("run.strain=3 contact.friction"), "{e}");
+    assert!(e.contains("here"), "{e}");
+    let e = rodflow(&["run", "--set", "particles.count=99999999999999999999"]);
+    assert!(flat(&e).contains("too large for an integer"), "{e}");
+    let e = rodflow(&["resume", "no/such/run"]);
+    assert!(e.contains("no such directory"), "{e}");
+}
+
+/// `resume --set run.strain=` below what the run reached is refused and
+/// leaves the directory as it was.
+#[test]
+fn a_run_cannot_be_shortened_on_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let bin = env!("CARGO_BIN_EXE_rodflow");
+    let d = dir.to_str().unwrap();
+    let o = Command::new(bin)
+        .args([
+            "run",
+            "--quiet",
+            "--out",
+            d,
+            "--set",
+            "particles.count=100",
+            "--set",
+            "run.strain=0.6",
+        ])
+        .args(["--set", "trajectory.enabled=false"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let before = std::fs::read(dir.join("config.toml")).unwrap();
+    let o = Command::new(bin)
+        .args(["resume", d, "--set", "run.strain=0.3"])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        flat(&e).contains("at least the strain this run has reached"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(dir.join("config.toml")).unwrap(), before);
+}
+
 #[test]
 fn good_configs_are_accepted() {
     for text in [

@@ -489,11 +489,23 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
         let get = |k: &str| s[k]["mean"].as_f64().unwrap_or(f64::NAN);
         let err = |k: &str| s[k]["stderr"].as_f64().unwrap_or(f64::NAN);
         let p = outcome.simulation.barostat.target;
+        // `+- ?` where the window was too short for an error bar.
+        let pm = |mean: f64, e: f64, digits: usize| {
+            if e.is_finite() {
+                format!("{mean:.digits$} +- {e:.digits$}")
+            } else {
+                format!("{mean:.digits$} +- ? (too few rows for an error bar)")
+            }
+        };
+        let from = s["run"]["averaged_from_strain"]
+            .as_f64()
+            .unwrap_or(f64::NAN);
         eprintln!(
-            "steady state (strain >= {}): mu = {:.4} +- {:.4}, p_yy/p_y = {:.4} +- {:.4}, phi = {:.4}, z = {:.3}",
-            s["run"]["averaged_from_strain"], get("mu"), err("mu"),
-            get("p_yy") / p, err("p_yy") / p,
-            get("phi"), get("z")
+            "steady state (strain >= {from:.2}): mu = {}, p_yy/p_y = {}, phi = {}, z = {}",
+            pm(get("mu"), err("mu"), 4),
+            pm(get("p_yy") / p, err("p_yy") / p, 4),
+            pm(get("phi"), err("phi"), 4),
+            pm(get("z"), err("z"), 3),
         );
         if s["steady_window"]["cut_at_half_the_run"] == true {
             eprintln!(

@@ -453,7 +453,9 @@ impl Config {
         let ly = (p.count as f64 * volume / 0.6 / (ax * az)).cbrt();
         let side = self.deformation.region_fraction * ly * ax.max(az).max(1.0);
         let per_region = 0.6 * side.powi(3) / volume;
-        if per_region < 2.0 * crate::observe::deformation::MIN_PARTICLES as f64 {
+        // Warn where the regression often lacks its minimum of particles
+        // (below 1.5 times it; the default, about 16 per region, does not).
+        if per_region < 1.5 * crate::observe::deformation::MIN_PARTICLES as f64 {
             out.push(format!(
                 "deformation regions (region_fraction = {}) hold only about {per_region:.0} particles: \
                  the local rates are noisy or missing; use more particles or a larger region_fraction",
@@ -499,20 +501,20 @@ impl Config {
             p.diameter > 0.0 && p.diameter.is_finite(),
             "particles.diameter",
             p.diameter,
-            "a positive number",
+            "a finite positive number",
         )?;
         check(
             p.density > 0.0 && p.density.is_finite(),
             "particles.density",
             p.density,
-            "a positive number",
+            "a finite positive number",
         )?;
         let c = &self.contact;
         check(
             c.stiffness > 0.0 && c.stiffness.is_finite(),
             "contact.stiffness",
             c.stiffness,
-            "a positive number",
+            "a finite positive number",
         )?;
         check(
             c.restitution > 0.0 && c.restitution <= 1.0,
@@ -537,7 +539,7 @@ impl Config {
             s.pressure > 0.0 && s.pressure.is_finite(),
             "shear.pressure",
             s.pressure,
-            "a positive number (in units of k/d)",
+            "a finite positive number (in units of k/d)",
         )?;
         check(
             s.barostat_gain > 0.0 && s.barostat_gain <= 10.0,
@@ -601,7 +603,7 @@ impl Config {
             r.strain > 0.0 && r.strain.is_finite(),
             "run.strain",
             r.strain,
-            "a positive number",
+            "a finite positive number",
         )?;
         check(
             r.threads <= 4096,
@@ -728,7 +730,7 @@ impl Config {
             v.range > 0.0 && v.range.is_finite(),
             "velocity.range",
             v.range,
-            "a positive number of rms",
+            "a finite positive number of rms",
         )?;
         check(
             v.acf_window >= v.acf_interval && v.acf_window / v.acf_interval <= 10_000.0,
@@ -744,10 +746,32 @@ impl Config {
             "0 < fraction <= 1 of the largest box side",
         )?;
         check(
-            g.max > g.min && g.min.is_finite() && g.max.is_finite(),
+            g.min.is_finite(),
+            "deformation.min",
+            g.min,
+            "a finite number",
+        )?;
+        check(
+            g.max.is_finite(),
             "deformation.max",
             g.max,
-            "larger than deformation.min",
+            "a finite number",
+        )?;
+        // Blame the bound that was changed (both changed: the upper one).
+        let default = DeformationConfig::default();
+        if g.min != default.min && g.max == default.max {
+            check(
+                g.min < g.max,
+                "deformation.min",
+                g.min,
+                &format!("smaller than deformation.max = {}", g.max),
+            )?;
+        }
+        check(
+            g.max > g.min,
+            "deformation.max",
+            g.max,
+            &format!("larger than deformation.min = {}", g.min),
         )?;
         self.check_box_size()
     }
@@ -788,6 +812,11 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_default_does_not_warn() {
+        assert_eq!(Config::default().warnings(), Vec::<String>::new());
+    }
 
     #[test]
     fn default_is_valid_and_round_trips() {

@@ -3,24 +3,43 @@
 
 use super::Config;
 use crate::error::ConfigError;
+use serde::Deserialize;
 
 /// Parse `text`, apply `sets` (each `section.key=value`, the value read as a
 /// TOML value or else as a string) and validate.
 pub fn resolve(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
     // Parse the file on its own first, so errors point at its lines.
     let _: Config = toml::from_str(text).map_err(parse_error)?;
-    let mut table: toml::Table = toml::from_str(text).map_err(parse_error)?;
+    let file: toml::Table = toml::from_str(text).map_err(parse_error)?;
+    let mut table = file.clone();
     for set in sets {
         apply(&mut table, set)?;
     }
-    let config: Config = table
-        .try_into()
-        .map_err(|e: toml::de::Error| ConfigError::Override {
-            arg: sets.join(" "),
-            message: e.message().to_string(),
-        })?;
+    let config = match Config::deserialize(table) {
+        Ok(c) => c,
+        Err(e) => return Err(blame(file, sets, e)),
+    };
     config.validate()?;
     Ok(config)
+}
+
+/// The `--set` that made the typed configuration fail: the first after
+/// which the file with the sets so far no longer reads.
+fn blame(mut table: toml::Table, sets: &[String], error: toml::de::Error) -> ConfigError {
+    for set in sets {
+        if apply(&mut table, set).is_ok() {
+            if let Err(e) = Config::deserialize(table.clone()) {
+                return ConfigError::Override {
+                    arg: set.clone(),
+                    message: e.message().to_string(),
+                };
+            }
+        }
+    }
+    ConfigError::Override {
+        arg: sets.join(" "),
+        message: error.message().to_string(),
+    }
 }
 
 fn parse_error(e: toml::de::Error) -> ConfigError {
@@ -70,8 +89,23 @@ fn apply(table: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
     let value = value.trim();
     let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
         .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+        .and_then(|mut t| t.remove("v"));
+    let parsed = match parsed {
+        Some(v) => v,
+        // Digits that are no TOML number: an integer too large for 64 bits.
+        None if !value.is_empty()
+            && value
+                .trim_start_matches(['-', '+'])
+                .bytes()
+                .all(|b| b.is_ascii_digit()) =>
+        {
+            return Err(bad(&format!(
+                "{value} is too large for an integer (at most {})",
+                i64::MAX
+            )))
+        }
+        None => toml::Value::String(value.to_string()),
+    };
     let section = table
         .entry(path[0].to_string())
         .or_insert_with(|| toml::Value::Table(toml::Table::new()));
@@ -113,6 +147,22 @@ mod tests {
         assert!(e.contains("KEY=VALUE"), "{e}");
         let e = resolve("", &["friction=1".into()]).unwrap_err().to_string();
         assert!(e.contains("section.key"), "{e}");
+    }
+
+    #[test]
+    fn a_wrong_type_is_blamed_on_its_own_set() {
+        let sets = [
+            "run.strain=3".to_string(),
+            "contact.friction=abc".to_string(),
+        ];
+        match resolve("", &sets).unwrap_err() {
+            ConfigError::Override { arg, .. } => assert_eq!(arg, "contact.friction=abc"),
+            e => panic!("{e}"),
+        }
+        let e = resolve("", &["particles.count=99999999999999999999".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("too large for an integer"), "{e}");
     }
 
     #[test]

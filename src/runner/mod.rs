@@ -39,7 +39,9 @@ pub struct Progress {
     pub mu: f64,
     pub p_yy: f64,
     pub particle_steps_per_second: f64,
+    /// Seconds of shear in this session, and the strain it started from.
     pub elapsed: f64,
+    pub session_start_strain: f64,
 }
 
 impl Progress {
@@ -47,11 +49,12 @@ impl Progress {
         (self.strain / self.target_strain).clamp(0.0, 1.0)
     }
 
-    /// Estimated seconds left.
+    /// Estimated seconds left, at this session's pace (NaN until it has
+    /// made progress: a resumed run's earlier strain took no time here).
     pub fn remaining(&self) -> f64 {
-        let f = self.fraction();
-        if f > 0.0 {
-            self.elapsed * (1.0 - f) / f
+        let done = self.strain - self.session_start_strain;
+        if done > 0.0 && self.elapsed > 0.0 {
+            self.elapsed * (self.target_strain - self.strain).max(0.0) / done
         } else {
             f64::NAN
         }
@@ -137,6 +140,12 @@ pub fn resume(
     options: &Options,
     monitor: &mut dyn Monitor,
 ) -> Result<Outcome, RunError> {
+    if !dir.is_dir() {
+        return Err(RunError::NothingToResume {
+            dir: dir.to_path_buf(),
+            reason: "no such directory".into(),
+        });
+    }
     let original = read_run_config(dir);
     let Some(loaded) = checkpoint::newest_valid::<RunState>(dir) else {
         let found = checkpoint::list(dir);
@@ -201,6 +210,20 @@ pub fn resume(
     let base_text = toml::to_string(&base).expect("config serialises");
     let config = overrides::resolve(&base_text, sets)?;
     resumable_change(&state.config, &config)?;
+    // A run cannot be shortened: refuse before anything is written, so the
+    // directory keeps describing the run it holds.
+    if config.run.strain < state.config.run.strain && config.run.strain < state.sim.strain {
+        return Err(ConfigError::OutOfRange {
+            key: "run.strain".into(),
+            value: config.run.strain.to_string(),
+            allowed: format!(
+                "at least the strain this run has reached, {:.4} (a run cannot be shortened; \
+                 its steady state is in summary.json)",
+                state.sim.strain
+            ),
+        }
+        .into());
+    }
     let loaded_step = state.steps;
     in_pool(config.run.threads, |threads| {
         monitor.message(&format!(
@@ -496,7 +519,7 @@ fn drive(
 ) -> Result<Outcome, RunError> {
     let wall = Instant::now();
     let segment_start = (state.sim.step, state.steps);
-    let mut shear_wall: Option<(Instant, u64)> = None;
+    let mut shear_wall: Option<(Instant, u64, f64)> = None;
     let mut last_save = Instant::now();
     if last_checkpoint.is_none() {
         last_checkpoint = Some(save(&state, out, &mut files)?);
@@ -538,7 +561,8 @@ fn drive(
                 }
             }
             Phase::Shearing => {
-                let started = *shear_wall.get_or_insert((Instant::now(), state.sim.step));
+                let started =
+                    *shear_wall.get_or_insert((Instant::now(), state.sim.step, state.sim.strain));
                 let schedule = state.schedule.expect("shearing has a schedule");
                 // Observers see only the measured steps (every row's among them).
                 let measured = schedule.measured(state.sim.step + 1);
@@ -572,6 +596,7 @@ fn drive(
                         p_yy: row[column("p_yy")],
                         particle_steps_per_second: n * (s - started.1) as f64 / elapsed.max(1e-9),
                         elapsed,
+                        session_start_strain: started.2,
                     });
                     state.rows.push(row);
                 }
@@ -623,7 +648,7 @@ fn drive(
         summary.insert("distributions".into(), files);
     }
     let (shear_wall_s, shear_steps) = shear_wall
-        .map(|(t, s0)| (t.elapsed().as_secs_f64(), sim.step - s0))
+        .map(|(t, s0, _)| (t.elapsed().as_secs_f64(), sim.step - s0))
         .unwrap_or((0.0, 0));
     let rate = n * shear_steps as f64 / shear_wall_s.max(1e-9);
     let compression = state.compression.unwrap_or(Compression {
@@ -727,4 +752,28 @@ fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
         );
     }
     monitor.message(&text);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Progress;
+
+    #[test]
+    fn time_left_is_unknown_until_this_session_has_made_progress() {
+        let mut p = Progress {
+            strain: 2.0,
+            target_strain: 4.0,
+            mu: 0.5,
+            p_yy: 1e-3,
+            particle_steps_per_second: 1e6,
+            elapsed: 0.5,
+            session_start_strain: 2.0,
+        };
+        // Resumed at strain 2: the first line knows no pace yet.
+        assert!(p.remaining().is_nan());
+        // 0.5 strain in 10 s: 1.5 left take 30 s.
+        p.strain = 2.5;
+        p.elapsed = 10.0;
+        assert!((p.remaining() - 30.0).abs() < 1e-9);
+    }
 }
