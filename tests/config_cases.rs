@@ -132,8 +132,9 @@ fn the_bad_one_of_several_overrides_is_pointed_at() {
     assert!(e.contains("no such directory"), "{e}");
 }
 
-/// `resume --set run.strain=` below what the run reached is refused and
-/// leaves the directory as it was.
+/// A run draws its figures (and `rodflow plot RUN` again); `resume --set
+/// run.strain=` below what the run reached is refused and leaves the
+/// directory as it was.
 #[test]
 fn a_run_cannot_be_shortened_on_resume() {
     let tmp = tempfile::tempdir().unwrap();
@@ -155,6 +156,29 @@ fn a_run_cannot_be_shortened_on_resume() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The run drew its figures.
+    // (100 grains are too few for the local deformation: that figure is skipped.)
+    for name in [
+        "run_timeseries",
+        "run_orientation",
+        "run_velocity",
+        "run_surface",
+    ] {
+        let png = std::fs::read(dir.join("figures").join(format!("{name}.png"))).unwrap();
+        assert!(
+            png.len() > 5_000 && png.starts_with(b"\x89PNG"),
+            "{name}.png"
+        );
+        let svg = std::fs::read_to_string(dir.join("figures").join(format!("{name}.svg"))).unwrap();
+        assert!(svg.contains("<svg"), "{name}.svg");
+    }
+    let plot = Command::new(bin).args(["plot", d]).output().unwrap();
+    assert!(
+        plot.status.success(),
+        "{}",
+        String::from_utf8_lossy(&plot.stderr)
+    );
+    assert!(String::from_utf8_lossy(&plot.stdout).contains("run_timeseries.png"));
     let before = std::fs::read(dir.join("config.toml")).unwrap();
     let o = Command::new(bin)
         .args(["resume", d, "--set", "run.strain=0.3"])

@@ -237,9 +237,9 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
         "fig4_packing",
         "fig5_regimes",
         "fig6_velocity",
-        "fig8_deformation",
-        "fig9_surface_alpha1",
-        "fig9_surface_alpha2",
+        "fig7_deformation",
+        "fig8_surface_alpha1",
+        "fig8_surface_alpha2",
     ] {
         let png = std::fs::read(a.join("figures").join(format!("{name}.png"))).unwrap();
         assert!(

@@ -111,9 +111,10 @@ pub enum Command {
         #[arg(long = "quantity", value_name = "COLUMN")]
         quantities: Vec<String>,
     },
-    /// Draw the paper's figures (PNG and SVG) from a sweep into DIR/figures.
+    /// Draw figures (PNG and SVG) into DIR/figures: the paper's from a
+    /// sweep, or the time series and distributions of one run.
     Plot {
-        /// The sweep directory (holding runs.csv).
+        /// A sweep directory (holding runs.csv) or a run directory.
         dir: PathBuf,
         #[command(flatten)]
         range: FitRange,
@@ -522,6 +523,27 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
         } else {
             eprintln!("outputs in {}", out.display());
         }
+    }
+    // The run's figures: a second or so, and what a user looks at first.
+    match crate::plot::run::plot_run(out) {
+        Ok(r) if !quiet => {
+            if let Some(first) = r
+                .written
+                .iter()
+                .find(|p| p.extension().is_some_and(|e| e == "png"))
+            {
+                eprintln!(
+                    "figures in {} (e.g. {}); `rodflow plot {}` draws them again",
+                    out.join("figures").display(),
+                    first
+                        .file_name()
+                        .map_or(String::new(), |n| n.to_string_lossy().into_owned()),
+                    out.display()
+                );
+            }
+        }
+        Ok(_) => {}
+        Err(e) => eprintln!("warning: the run's figures were not drawn: {e}"),
     }
     println!("{}", out.display());
     Ok(())

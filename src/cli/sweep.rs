@@ -391,7 +391,13 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
 }
 
 pub fn plot(dir: &Path, options: &FitOptions) -> Result<(), Report> {
-    let report = crate::plot::plot_sweep(dir, options).map_err(|e| miette!("{e}"))?;
+    // A sweep has runs.csv; a run directory its time series.
+    let report = if !dir.join("runs.csv").exists() && dir.join("timeseries.csv").exists() {
+        crate::plot::run::plot_run(dir)
+    } else {
+        crate::plot::plot_sweep(dir, options)
+    }
+    .map_err(|e| miette!("{e}"))?;
     for s in &report.skipped {
         eprintln!("{s}");
     }

@@ -9,7 +9,7 @@
 //! Each contact puts, on both grains, the contact force on that grain
 //! (rotated into its body frame) and half the power the contact
 //! dissipates into the element holding the contact point. Averages are per
-//! grain and per sample. The normalisations of the paper's Fig. 9:
+//! grain and per sample. The normalisations of the paper's Fig. 8:
 //! force `|<F_k>| / (A_k p_y)`, dissipation
 //! `N <P_k> A / (sigma_xy gamma_dot V A_k)`, with `A_k` and `A` the
 //! element and total areas of a grain of the mean size; the dissipation

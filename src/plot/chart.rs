@@ -78,6 +78,8 @@ pub struct Panel {
     pub log_y: bool,
     pub series: Vec<Series>,
     pub map: Option<ColourMap>,
+    /// An x range drawn shaded behind the data (e.g. a steady window).
+    pub shade: Option<(f64, f64)>,
 }
 
 impl Panel {
@@ -94,7 +96,14 @@ impl Panel {
             log_y: false,
             series: Vec::new(),
             map: None,
+            shade: None,
         }
+    }
+
+    /// Shade `from..to` on the x axis.
+    pub fn shaded(mut self, from: f64, to: f64) -> Self {
+        self.shade = Some((from, to));
+        self
     }
 
     pub fn log_x(mut self) -> Self {
@@ -421,6 +430,15 @@ fn draw_panel<DB: DrawingBackend>(
             chart.draw_series(std::iter::once(PathElement::new(
                 vec![a, b],
                 BLACK.stroke_width(1),
+            )))?;
+        }
+    }
+    if let Some((a, b)) = panel.shade {
+        let (a, b) = (panel.fx(a).max(xr.0), panel.fx(b).min(xr.1));
+        if a.is_finite() && b.is_finite() && b > a {
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(a, yr.0), (b, yr.1)],
+                RGBColor(222, 232, 247).filled(),
             )))?;
         }
     }

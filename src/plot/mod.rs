@@ -11,6 +11,7 @@
 //! skipped, each with a message.
 
 pub mod chart;
+pub mod run;
 
 use crate::analysis::{fit::PowerLawFit, fit_table, FitOptions, GroupFit, INERTIAL_NUMBER};
 use crate::sweep::index::{number, RunsTable};
@@ -119,35 +120,39 @@ impl Data {
             .and_then(|f| f.fit.as_ref())
     }
 
-    /// A distribution file of a run: its header and numeric rows.
-    fn table(&self, run: &Run, file: &str) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
-        let (header, records) = self.records(run, file)?;
-        let rows = records
-            .iter()
-            .map(|rec| rec.iter().map(|s| s.parse().unwrap_or(f64::NAN)).collect())
-            .collect();
-        Some((header, rows))
-    }
-
-    /// A file of a run as its header and text records (none: `None`).
-    fn records(&self, run: &Run, file: &str) -> Option<(Vec<String>, Vec<csv::StringRecord>)> {
-        let path = self.dir.join("runs").join(&run.name).join(file);
-        let mut r = csv::Reader::from_path(path).ok()?;
-        let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
-        let records: Vec<csv::StringRecord> = r.records().filter_map(Result::ok).collect();
-        (!records.is_empty()).then_some((header, records))
-    }
-
     fn column(&self, run: &Run, file: &str, x: &str, y: &str) -> Vec<(f64, f64)> {
-        let Some((h, rows)) = self.table(run, file) else {
-            return Vec::new();
-        };
-        let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
-        else {
-            return Vec::new();
-        };
-        rows.iter().map(|r| (r[ix], r[iy])).collect()
+        column_of(&self.dir.join("runs").join(&run.name).join(file), x, y)
     }
+}
+
+/// Columns `x` and `y` of a CSV file as points (missing: none).
+fn column_of(path: &Path, x: &str, y: &str) -> Vec<(f64, f64)> {
+    let Some((h, rows)) = read_table(path) else {
+        return Vec::new();
+    };
+    let (Some(ix), Some(iy)) = (h.iter().position(|c| c == x), h.iter().position(|c| c == y))
+    else {
+        return Vec::new();
+    };
+    rows.iter().map(|r| (r[ix], r[iy])).collect()
+}
+
+/// A CSV file as its header and text records (missing or empty: `None`).
+fn read_records(path: &Path) -> Option<(Vec<String>, Vec<csv::StringRecord>)> {
+    let mut r = csv::Reader::from_path(path).ok()?;
+    let header: Vec<String> = r.headers().ok()?.iter().map(String::from).collect();
+    let records: Vec<csv::StringRecord> = r.records().filter_map(Result::ok).collect();
+    (!records.is_empty()).then_some((header, records))
+}
+
+/// A CSV file as its header and numeric rows (unparsable cells: NaN).
+fn read_table(path: &Path) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
+    let (header, records) = read_records(path)?;
+    let rows = records
+        .iter()
+        .map(|rec| rec.iter().map(|s| s.parse().unwrap_or(f64::NAN)).collect())
+        .collect();
+    Some((header, rows))
 }
 
 /// The bare symbol of a quantity, for "quasistatic limit of ..." titles.
@@ -512,8 +517,8 @@ fn fig6(d: &Data) -> Vec<Panel> {
     vec![a, b, cpanel, dp]
 }
 
-/// Fig. 8: local deformation.
-fn fig8(d: &Data) -> Vec<Panel> {
+/// Fig. 7: local deformation.
+fn fig7(d: &Data) -> Vec<Panel> {
     let (alphas, mups, is) = (d.alphas(), d.mups(), d.is());
     let (Some(&i0), Some(a2)) = (is.first(), nearest(&alphas, 2.0)) else {
         return Vec::new();
@@ -574,7 +579,17 @@ type Cells = Vec<(Vec<(f64, f64)>, f64)>;
 /// The surface map of a run drawn on the grain's profile: per (part,
 /// band) the area-weighted mean over the azimuth sectors of `column`.
 fn surface_cells(d: &Data, run: &Run, columns: &[&str]) -> Vec<Cells> {
-    let Some((h, records)) = d.records(run, "surface_map.csv") else {
+    surface_cells_of(
+        &d.dir.join("runs").join(&run.name).join("surface_map.csv"),
+        run.alpha,
+        columns,
+    )
+}
+
+/// [`surface_cells`] of a `surface_map.csv` file of grains of aspect ratio
+/// `alpha`.
+fn surface_cells_of(path: &Path, alpha: f64, columns: &[&str]) -> Vec<Cells> {
+    let Some((h, records)) = read_records(path) else {
         return vec![Vec::new(); columns.len()];
     };
     let col = |name: &str| h.iter().position(|c| c == name);
@@ -602,7 +617,7 @@ fn surface_cells(d: &Data, run: &Run, columns: &[&str]) -> Vec<Cells> {
                     e.2 += num(r, value) * num(r, area);
                     e.3 += num(r, area);
                 }
-                profile_cells(run.alpha, acc)
+                profile_cells(alpha, acc)
             }
             None => Vec::new(),
         })
@@ -655,9 +670,9 @@ fn profile_cells(alpha: f64, acc: BTreeMap<(String, i64), (f64, f64, f64, f64)>)
     cells
 }
 
-/// Fig. 9: force and dissipation maps on the grain surface (one figure
+/// Fig. 8: force and dissipation maps on the grain surface (one figure
 /// per aspect ratio, the paper's alpha = 1.3 and 2 or the nearest).
-fn fig9(d: &Data, alpha: f64) -> Vec<Panel> {
+fn fig8(d: &Data, alpha: f64) -> Vec<Panel> {
     let (mups, is) = (d.mups(), d.is());
     let Some(&i0) = is.first() else {
         return Vec::new();
@@ -782,9 +797,9 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
             (560, 400),
         ),
         (
-            "fig8_deformation".into(),
+            "fig7_deformation".into(),
             "Local deformation on mesoscopic scales".into(),
-            fig8(&data),
+            fig7(&data),
             2,
             (560, 400),
         ),
@@ -796,12 +811,12 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
     shapes.dedup();
     for a in shapes {
         figures.push((
-            format!("fig9_surface_alpha{a}"),
+            format!("fig8_surface_alpha{a}"),
             format!(
                 "Force and dissipation on the grain surface, α = {a}, I = {}",
                 data.is()[0]
             ),
-            fig9(&data, a),
+            fig8(&data, a),
             2,
             (420, 230),
         ));
@@ -871,12 +886,12 @@ mod tests {
             fig3(&d),
             fig4(&d),
             fig6(&d),
-            fig8(&d),
-            fig9(&d, 2.0),
+            fig7(&d),
+            fig8(&d, 2.0),
         ] {
             assert!(panels.iter().all(|p| !p.has_data() || p.map.is_none()));
         }
-        assert!(fig9(&d, 2.0).iter().all(|p| !p.has_data()));
+        assert!(fig8(&d, 2.0).iter().all(|p| !p.has_data()));
     }
 
     #[test]
