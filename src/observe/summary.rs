@@ -107,6 +107,19 @@ pub fn averages(rows: &[Row], window: &Window) -> Map<String, Value> {
         );
     }
     out.insert("power_balance".into(), power_balance(kept));
+    let drifts: Vec<Value> = drift(kept)
+        .into_iter()
+        .map(|d| {
+            json!({
+                "column": d.column,
+                "first_half": finite(d.first.0),
+                "first_half_stderr": finite(d.first.1),
+                "second_half": finite(d.second.0),
+                "second_half_stderr": finite(d.second.1),
+                "sigmas": finite(d.sigmas),
+            })
+        })
+        .collect();
     out.insert(
         "steady_window".into(),
         json!({
@@ -115,9 +128,62 @@ pub fn averages(rows: &[Row], window: &Window) -> Map<String, Value> {
             "rows": kept.len(),
             "method": window.method,
             "cut_at_half_the_run": window.at_limit,
+            "drift": drifts,
         }),
     );
     out
+}
+
+/// Columns checked for a drift within the steady window.
+pub const DRIFT_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z", "S", "theta"];
+
+/// Two halves further apart than this many combined standard errors count
+/// as a drift (about 3 in 1000 by chance per column, for errors that are
+/// right).
+pub const DRIFT_SIGMAS: f64 = 3.0;
+
+/// A column whose two halves of the window disagree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drift {
+    pub column: &'static str,
+    /// `(mean, stderr)` of the first and second half.
+    pub first: (f64, f64),
+    pub second: (f64, f64),
+    pub sigmas: f64,
+}
+
+/// The columns of [`DRIFT_COLUMNS`] whose means over the two halves of
+/// `kept` differ by more than [`DRIFT_SIGMAS`] combined block-averaging
+/// errors: the series wanders on times comparable to the window, so its
+/// error bar (which assumes it does not) is too small. Windows of fewer
+/// than 40 rows are not judged.
+pub fn drift(kept: &[Row]) -> Vec<Drift> {
+    if kept.len() < 40 {
+        return Vec::new();
+    }
+    let half = kept.len() / 2;
+    DRIFT_COLUMNS
+        .iter()
+        .filter_map(|&name| {
+            let k = column(name);
+            let part = |rows: &[Row]| {
+                let x: Vec<f64> = rows
+                    .iter()
+                    .map(|r| r[k])
+                    .filter(|v| v.is_finite())
+                    .collect();
+                mean_and_error(&x)
+            };
+            let (first, second) = (part(&kept[..half]), part(&kept[half..]));
+            let sigmas = (first.0 - second.0).abs() / (first.1.powi(2) + second.1.powi(2)).sqrt();
+            (sigmas > DRIFT_SIGMAS).then_some(Drift {
+                column: name,
+                first,
+                second,
+                sigmas,
+            })
+        })
+        .collect()
 }
 
 fn finite(x: f64) -> Value {
@@ -146,4 +212,32 @@ pub fn power_balance(kept: &[Row]) -> Value {
         "residual": finite(res),
         "residual_stderr": finite(err),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rows whose `mu` follows `f(k)` plus a deterministic jitter.
+    fn rows(n: usize, f: impl Fn(usize) -> f64) -> Vec<Row> {
+        (0..n)
+            .map(|k| {
+                let mut r: Row = vec![1.0; COLUMNS.len()];
+                let jitter = ((k * 7919) % 101) as f64 / 101.0 - 0.5;
+                r[column("mu")] = f(k) + 0.01 * jitter;
+                r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_trend_across_the_window_is_a_drift_and_noise_is_not() {
+        assert!(drift(&rows(400, |_| 0.5)).is_empty());
+        let d = drift(&rows(400, |k| 0.5 + 1e-4 * k as f64));
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert_eq!(d[0].column, "mu");
+        assert!(d[0].second.0 > d[0].first.0 && d[0].sigmas > DRIFT_SIGMAS);
+        // Too short a window is not judged.
+        assert!(drift(&rows(30, |k| k as f64)).is_empty());
+    }
 }

@@ -638,6 +638,15 @@ fn drive(
     let window = summary::steady_window(&state.rows, config);
     let averaged_from = window.from_strain;
     let mut summary = summary::averages(&state.rows, &window);
+    for d in summary::drift(&state.rows[window.first_row.min(state.rows.len())..]) {
+        monitor.message(&format!(
+            "warning: {} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
+             {:.4} +- {:.2e} in its second ({:.1} standard errors apart); it wanders on times \
+             comparable to the run, so its error bar is too small: run longer \
+             (`rodflow resume DIR --set run.strain=...`) or compare seeds",
+            d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
+        ));
+    }
     if let Some(o) = &state.observers {
         let files = o
             .write(out, averaged_from, config)

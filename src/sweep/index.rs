@@ -63,6 +63,7 @@ pub fn write(
             "steady_from_strain",
             "strain",
             "window_cut_at_half_the_run",
+            "drift",
             "power_balance_residual",
             "power_balance_residual_err",
             "error",
@@ -94,6 +95,12 @@ pub fn write(
                 .map(|b| b.to_string())
                 .unwrap_or_default(),
         );
+        // The columns that drift within the steady window, `;`-separated.
+        let drift: Vec<&str> = s["steady_window"]["drift"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|d| d["column"].as_str()).collect())
+            .unwrap_or_default();
+        rec.push(drift.join(";"));
         rec.push(num(&s["power_balance"]["residual"]));
         rec.push(num(&s["power_balance"]["residual_stderr"]));
         rec.push(error.clone().unwrap_or_default());
