@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test: the Rust unit and integration tests, the physics tests, the
 # trajectory check against the `gsd` Python reader, and the MPI sweep test
-# (`--features mpi`, when OpenMPI is installed).
+# (built with `--features mpi`, when OpenMPI is installed).
 #
 #   scripts/test-all.sh            # what .ci/run runs
 #
@@ -15,14 +15,18 @@ if ! python3 -c "import gsd" 2>/dev/null; then
     python3 -m pip install --quiet --disable-pip-version-check gsd
 fi
 
-features=()
+# Everything with the default features first: the same build as `cargo
+# run --release`, so after the quick start this compiles only the tests
+# (one test binary, tests/suite/).
+cargo test --release
+
 if command -v mpirun >/dev/null && command -v mpicc >/dev/null \
     && { [ -n "${LIBCLANG_PATH:-}" ] || ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 \
          || ls /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1; }; then
-    features=(--features mpi)
+    # The MPI sweep test needs the binary built with MPI (a second build of
+    # the library, with the `mpi` feature).
+    cargo test --release --features mpi --test suite -- sweep::cluster_mpirun
 else
-    echo "note: OpenMPI or libclang not found: testing without the mpi feature" \
-         "(apt-get install libopenmpi-dev openmpi-bin clang libclang-dev for the MPI test)" >&2
+    echo "note: OpenMPI or libclang not found: the MPI sweep test is skipped" \
+         "(apt-get install libopenmpi-dev openmpi-bin clang libclang-dev)" >&2
 fi
-
-cargo test --release "${features[@]}"

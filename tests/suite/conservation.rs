@@ -1,7 +1,7 @@
 //! Conservation laws without dissipation (e = 1, mu_p = 0, no shear):
 //! total energy, linear momentum, and free rigid-body rotation.
 
-mod common;
+use crate::common;
 
 use common::{no_barostat, total_energy};
 use glam::{DQuat, DVec3};

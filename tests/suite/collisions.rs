@@ -2,7 +2,7 @@
 //! the default time step `t_c / 50` and any phase of the contact onset
 //! relative to the time step.
 
-mod common;
+use crate::common;
 
 use common::{binary_pair, free_simulation};
 use glam::DVec3;

@@ -1,7 +1,7 @@
 //! The observables of issue 4 on configurations with known answers, and a
 //! short sheared run that writes every one of them.
 
-mod common;
+use crate::common;
 
 use approx::assert_relative_eq;
 use glam::{DQuat, DVec3};
