@@ -562,8 +562,8 @@ fn load_checkpoint(from: &Path) -> Result<(PathBuf, RunState), Failure> {
         let bytes = std::fs::read(from)
             .into_diagnostic()
             .map_err(|e| e.wrap_err(format!("reading {}", from.display())))?;
-        let (_, state) =
-            checkpoint::decode(&bytes).map_err(|e| miette!("{}: {e}", from.display()))?;
+        let (_, state) = checkpoint::decode_checked::<RunState>(&bytes)
+            .map_err(|e| miette!("{}: {e}", from.display()))?;
         Ok((from.to_path_buf(), state))
     }
 }

@@ -29,6 +29,7 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// checkpoint is refused with a clear message instead of misread.
 /// 2: per-pair dissipated power, distribution observers.
 /// 3: reciprocal masses and moments of inertia kept per particle.
+/// 4: the measurement cadence. 5: the adaptive skin's range.
 pub const FORMAT_VERSION: u32 = 5;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
@@ -44,6 +45,8 @@ pub enum CheckpointError {
     Checksum,
     #[error("cannot decode the state: {0}")]
     Decode(String),
+    #[error("the state it holds is inconsistent: {0}")]
+    Inconsistent(String),
     #[error(transparent)]
     Io(#[from] std::io::Error),
 }
@@ -166,14 +169,30 @@ pub struct Loaded<T> {
     pub skipped: Vec<(PathBuf, CheckpointError)>,
 }
 
-/// The newest checkpoint of `run_dir` that reads back intact; `None` if
-/// there is none.
-pub fn newest_valid<T: DeserializeOwned>(run_dir: &Path) -> Option<Loaded<T>> {
+/// A decoded state that can say whether it holds together (array lengths,
+/// indices in range, finite values): a checksum stops accidents, not a
+/// file altered with its checksum recomputed.
+pub trait Consistent {
+    fn check(&self) -> Result<(), String>;
+}
+
+/// [`decode`], then [`Consistent::check`].
+pub fn decode_checked<T: DeserializeOwned + Consistent>(
+    bytes: &[u8],
+) -> Result<(Header, T), CheckpointError> {
+    let (header, state) = decode::<T>(bytes)?;
+    state.check().map_err(CheckpointError::Inconsistent)?;
+    Ok((header, state))
+}
+
+/// The newest checkpoint of `run_dir` that reads back intact and
+/// consistent; `None` if there is none.
+pub fn newest_valid<T: DeserializeOwned + Consistent>(run_dir: &Path) -> Option<Loaded<T>> {
     let mut skipped = Vec::new();
     for (_, path) in list(run_dir) {
         match std::fs::read(&path)
             .map_err(CheckpointError::from)
-            .and_then(|b| decode(&b))
+            .and_then(|b| decode_checked(&b))
         {
             Ok((header, state)) => {
                 return Some(Loaded {

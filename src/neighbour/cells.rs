@@ -31,7 +31,18 @@ impl CellGrid {
     pub fn build(&mut self, pos: &[DVec3], domain: &LeesEdwardsBox, r_cut: f64) {
         let l = [domain.lx, domain.ly, domain.lz];
         for d in 0..3 {
-            self.n[d] = ((l[d] / r_cut).floor() as usize).max(1);
+            // (At most 2^20 per axis: the Morton key's bits.)
+            self.n[d] = ((l[d] / r_cut).floor().min((1 << 20) as f64) as usize).max(1);
+        }
+        // No more cells than a few per particle: in a dilute box wider
+        // cells find the same pairs, and the grid's memory stays bounded
+        // by the particle count whatever the box.
+        let limit = (8 * pos.len()).max(64);
+        while self.n[0] * self.n[1] * self.n[2] > limit {
+            let d = (0..3).max_by_key(|&d| self.n[d]).expect("three axes");
+            self.n[d] = (self.n[d] / 2).max(1);
+        }
+        for d in 0..3 {
             self.width[d] = l[d] / self.n[d] as f64;
         }
         let ncell = self.n[0] * self.n[1] * self.n[2];

@@ -258,6 +258,73 @@ impl NeighbourList {
         }
     }
 
+    /// Whether the list can describe `n` particles of identities `id`
+    /// (a decoded checkpoint's): indices in range, keys of those
+    /// identities, an adjacency that indexes the pairs, finite records.
+    pub fn check(&self, id: &[u32]) -> Result<(), String> {
+        let n = id.len();
+        if !(self.skin > 0.0 && self.skin.is_finite() && self.r_list.is_finite()) {
+            return Err(format!(
+                "neighbour skin {} / cutoff {}",
+                self.skin, self.r_list
+            ));
+        }
+        if let Some((lo, hi)) = self.skin_range {
+            if !(lo > 0.0 && lo <= hi && hi.is_finite()) {
+                return Err(format!("adaptive skin range [{lo}, {hi}]"));
+            }
+        }
+        for (k, p) in self.pairs.iter().enumerate() {
+            let (i, j) = (p.i as usize, p.j as usize);
+            if i >= n || j >= n || i == j {
+                return Err(format!("pair {k} joins particles {i} and {j} of {n}"));
+            }
+            if p.key != crate::contact::pair::pair_key(id[i], id[j]) {
+                return Err(format!(
+                    "pair {k}: its key is not that of particles {i} and {j}"
+                ));
+            }
+            let finite = [p.spring, p.force, p.arm_i, p.arm_j]
+                .iter()
+                .all(|v| v.is_finite())
+                && p.prepaid.is_finite();
+            if !finite {
+                return Err(format!("pair {k}: non-finite contact history"));
+            }
+        }
+        if self.adjacency_start.is_empty() {
+            return Ok(()); // invalidated: rebuilt before use
+        }
+        let entries = 2 * self.pairs.len();
+        let monotone = self.adjacency_start.windows(2).all(|w| w[0] <= w[1]);
+        if self.adjacency_start.len() != n + 1
+            || !monotone
+            || self.adjacency_start[0] != 0
+            || self.adjacency_start[n] as usize != entries
+            || self.adjacency.len() != entries
+        {
+            return Err("the adjacency of the pair list does not match its pairs".into());
+        }
+        for (q, w) in self.adjacency_start.windows(2).enumerate() {
+            for &e in &self.adjacency[w[0] as usize..w[1] as usize] {
+                let pair = self.pairs.get((e >> 1) as usize);
+                let ok = pair.is_some_and(|p| (if e & 1 == 0 { p.i } else { p.j }) as usize == q);
+                if !ok {
+                    return Err(format!(
+                        "adjacency entry {e} of particle {q} is not one of its pairs"
+                    ));
+                }
+            }
+        }
+        if self.displacement.len() != n || self.axis_ref.len() != n {
+            return Err("the list's per-particle arrays do not match the particle count".into());
+        }
+        if !self.displacement.iter().all(|u| u.is_finite()) || !self.time_since_build.is_finite() {
+            return Err("non-finite displacements since the last rebuild".into());
+        }
+        Ok(())
+    }
+
     /// Number of touching pairs after the last force evaluation.
     pub fn contact_count(&self) -> usize {
         self.pairs.iter().filter(|p| p.touching()).count()

@@ -157,7 +157,7 @@ pub fn resume(
                 .map(|(_, path)| {
                     let why = std::fs::read(path)
                         .map_err(checkpoint::CheckpointError::from)
-                        .and_then(|b| checkpoint::decode::<RunState>(&b).map(|_| ()))
+                        .and_then(|b| checkpoint::decode_checked::<RunState>(&b).map(|_| ()))
                         .err()
                         .map_or("readable".to_string(), |e| e.to_string());
                     format!("{}: {why}", path.display())

@@ -14,6 +14,30 @@ use crate::prepare::{Compression, Compressor};
 use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
 
+impl crate::io::checkpoint::Consistent for RunState {
+    /// The configuration valid, the simulation consistent and of the
+    /// configured size, the time-series rows of the right width.
+    fn check(&self) -> Result<(), String> {
+        self.config.validate().map_err(|e| e.to_string())?;
+        self.sim.check_consistency()?;
+        if self.sim.particles.len() != self.config.particles.count {
+            return Err(format!(
+                "{} particles, the configuration says {}",
+                self.sim.particles.len(),
+                self.config.particles.count
+            ));
+        }
+        let width = crate::observe::COLUMNS.len();
+        if let Some(k) = self.rows.iter().position(|r| r.len() != width) {
+            return Err(format!(
+                "time-series row {k} has {} values, not {width}",
+                self.rows[k].len()
+            ));
+        }
+        Ok(())
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Phase {
     Compressing(Compressor),

@@ -12,6 +12,7 @@ mod conservation;
 mod coulomb;
 mod determinism;
 mod history;
+mod hostile;
 mod lees_edwards;
 mod observables;
 mod power_balance;
