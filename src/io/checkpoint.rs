@@ -271,6 +271,14 @@ mod tests {
         ));
     }
 
+    impl Consistent for u64 {
+        fn check(&self) -> Result<(), String> {
+            (*self != 13)
+                .then_some(())
+                .ok_or_else(|| "13 is refused".into())
+        }
+    }
+
     #[test]
     fn keeps_the_newest() {
         let dir = tempfile::tempdir().unwrap();
@@ -283,5 +291,12 @@ mod tests {
         let l: Loaded<u64> = newest_valid(dir.path()).unwrap();
         assert_eq!(l.state, 10);
         assert_eq!(l.skipped.len(), 1);
+        // A checkpoint that decodes but is inconsistent is skipped too.
+        write(dir.path(), 20, &encode(&13u64, 0, 20), 3).unwrap();
+        let l: Loaded<u64> = newest_valid(dir.path()).unwrap();
+        assert_eq!(l.state, 10);
+        assert!(
+            matches!(&l.skipped[0].1, CheckpointError::Inconsistent(w) if w == "13 is refused")
+        );
     }
 }
