@@ -48,11 +48,49 @@ pub struct GroupFit {
     /// `None` with `reason` when the points cannot determine the fit.
     pub fit: Option<PowerLawFit>,
     pub reason: Option<String>,
+    /// Why the data do not determine the fit's parameters (empty: they
+    /// do); see [`GroupFit::judge`].
+    pub undetermined: Vec<String>,
 }
+
+/// Below this p-value a fit is called poor.
+pub const POOR_P_VALUE: f64 = 1e-3;
 
 impl GroupFit {
     pub fn param(&self, key: &str) -> Option<f64> {
         self.group.iter().find(|(k, _)| k == key).map(|(_, v)| *v)
+    }
+
+    /// A fit whose parameters the data do not determine: three points for
+    /// three parameters (no test of the model), the exponent on a bound of
+    /// its search, a limit `X_c` whose error exceeds both its value and the
+    /// spread of the data, or a poor fit (`p < 0.001`). Such fits are
+    /// flagged in fits.csv and drawn dashed, their limits left out.
+    pub fn judge(fit: &PowerLawFit, points: &[Point]) -> Vec<String> {
+        let mut why = Vec::new();
+        if !fit.beta_fixed && fit.dof == 0 {
+            why.push("3 points for 3 parameters".to_string());
+        }
+        if fit.beta_at_bound {
+            why.push("beta on a bound of its search".to_string());
+        }
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.y), b.max(p.y))
+            });
+        if !(fit.x_c_err <= fit.x_c.abs().max(hi - lo)) {
+            why.push("X_c error larger than its value and the data's spread".to_string());
+        }
+        if fit.dof > 0 && fit.p_value < POOR_P_VALUE {
+            why.push(format!("poor fit (p = {:.1e})", fit.p_value));
+        }
+        why
+    }
+
+    /// The fit, if the data determine it.
+    pub fn determined(&self) -> Option<&PowerLawFit> {
+        self.fit.as_ref().filter(|_| self.undetermined.is_empty())
     }
 }
 
@@ -123,6 +161,10 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
                     if options.beta.is_some() { 2 } else { 3 }
                 )
             });
+            let undetermined = fit
+                .as_ref()
+                .map(|f| GroupFit::judge(f, &points))
+                .unwrap_or_default();
             out.push(GroupFit {
                 group: group.clone(),
                 labels: labels.clone(),
@@ -130,6 +172,7 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
                 points,
                 fit,
                 reason,
+                undetermined,
             });
         }
     }
@@ -162,6 +205,7 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
             "points",
             "I_min",
             "I_max",
+            "determined",
             "note",
         ]
         .map(String::from),
@@ -193,25 +237,35 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
                 rec.push(f.points.len().to_string());
                 rec.push(lo.to_string());
                 rec.push(hi.to_string());
-                rec.push(if p.beta_fixed {
-                    "beta fixed".to_string()
-                } else if p.beta_at_bound {
-                    format!(
+                rec.push(f.undetermined.is_empty().to_string());
+                let mut note: Vec<String> = Vec::new();
+                if p.beta_fixed {
+                    note.push("beta fixed".to_string());
+                }
+                if p.beta_at_bound {
+                    note.push(format!(
                         "beta at the bound of [{}, {}]",
                         fit::BETA_MIN,
                         fit::BETA_MAX
-                    )
-                } else if p.dof == 0 {
-                    "3 points: exact fit, no goodness-of-fit test".to_string()
-                } else {
-                    String::new()
-                });
+                    ));
+                }
+                if p.dof == 0 {
+                    note.push("exact fit, no goodness-of-fit test".to_string());
+                }
+                if !f.undetermined.is_empty() {
+                    note.push(format!(
+                        "not determined: {} (try --beta 1 or more I)",
+                        f.undetermined.join("; ")
+                    ));
+                }
+                rec.push(note.join("; "));
             }
             None => {
                 rec.extend(std::iter::repeat_n(String::new(), 10));
                 rec.push(f.points.len().to_string());
                 rec.push(lo.to_string());
                 rec.push(hi.to_string());
+                rec.push("false".to_string());
                 rec.push(f.reason.clone().unwrap_or_default());
             }
         }
@@ -230,4 +284,48 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
     write_atomic(&dir.join("fits.json"), text.as_bytes())
         .map_err(|e| format!("writing fits.json: {e}"))?;
     Ok(fits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fit::{Point, PowerLawFit};
+    use super::GroupFit;
+
+    fn fit(x_c_err: f64, dof: usize, p_value: f64, at_bound: bool) -> PowerLawFit {
+        PowerLawFit {
+            x_c: 0.3,
+            x_c_err,
+            x_1: 1.0,
+            x_1_err: 0.1,
+            beta: 1.0,
+            beta_err: 0.1,
+            covariance: [[0.0; 3]; 3],
+            chi2: 1.0,
+            dof,
+            p_value,
+            beta_at_bound: at_bound,
+            beta_fixed: false,
+        }
+    }
+
+    #[test]
+    fn undetermined_fits_say_why() {
+        let points: Vec<Point> = [0.30, 0.35, 0.40, 0.45]
+            .iter()
+            .enumerate()
+            .map(|(k, &y)| Point {
+                x: 0.01 * (k + 1) as f64,
+                y,
+                sigma: 0.01,
+            })
+            .collect();
+        assert!(GroupFit::judge(&fit(0.01, 1, 0.5, false), &points).is_empty());
+        let why = |f| GroupFit::judge(&f, &points).join("; ");
+        assert!(why(fit(0.01, 0, 1.0, false)).contains("3 points for 3 parameters"));
+        assert!(why(fit(0.01, 1, 0.5, true)).contains("beta on a bound"));
+        // 0.31 is larger than both X_c = 0.3 and the spread 0.15.
+        assert!(why(fit(0.31, 1, 0.5, false)).contains("X_c error"));
+        assert!(why(fit(0.01, 1, 1e-5, false)).contains("poor fit"));
+        assert!(why(fit(f64::NAN, 1, 0.5, false)).contains("X_c error"));
+    }
 }

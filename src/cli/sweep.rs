@@ -364,9 +364,14 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
             .iter()
             .map(|(k, v)| format!("{}={v}", k.rsplit('.').next().unwrap_or(k)))
             .collect();
+        let undetermined = if f.undetermined.is_empty() {
+            String::new()
+        } else {
+            format!("  [not determined: {}]", f.undetermined.join("; "))
+        };
         match &f.fit {
             Some(p) => println!(
-                "{:<28} {:<10} X_c = {:.4} ± {:.4}, X_1 = {:.4} ± {:.4}, beta = {:.3} ± {:.3}, chi2/dof = {}, p = {:.3}",
+                "{:<28} {:<10} X_c = {:.4} ± {:.4}, X_1 = {:.4} ± {:.4}, beta = {:.3} ± {:.3}, chi2/dof = {}, p = {:.3}{undetermined}",
                 group.join(" "),
                 f.quantity,
                 p.x_c,
@@ -381,11 +386,23 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
             None => println!("{:<28} {:<10} no fit: {}", group.join(" "), f.quantity, f.reason.as_deref().unwrap_or("")),
         }
     }
+    let undetermined = fits
+        .iter()
+        .filter(|f| f.fit.is_some() && !f.undetermined.is_empty())
+        .count();
     println!(
-        "{ok} of {} fits written to {} and {}",
+        "{ok} of {} fits written to {} and {}{}",
         fits.len(),
         dir.join("fits.csv").display(),
-        dir.join("fits.json").display()
+        dir.join("fits.json").display(),
+        if undetermined > 0 {
+            format!(
+                "; {undetermined} of them not determined by the data (marked; drawn dashed, \
+                 their limits left out): fix beta (--beta 1) or add runs at more I"
+            )
+        } else {
+            String::new()
+        }
     );
     Ok(())
 }

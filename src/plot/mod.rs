@@ -111,13 +111,15 @@ impl Data {
         p
     }
 
+    fn group_fit(&self, alpha: f64, mup: f64, q: &str) -> Option<&GroupFit> {
+        self.fits.iter().find(|f| {
+            f.quantity == q && f.param(ALPHA) == Some(alpha) && f.param(FRICTION) == Some(mup)
+        })
+    }
+
+    /// The fit of `q` at `(alpha, mu_p)` if the data determine it.
     fn fit(&self, alpha: f64, mup: f64, q: &str) -> Option<&PowerLawFit> {
-        self.fits
-            .iter()
-            .find(|f| {
-                f.quantity == q && f.param(ALPHA) == Some(alpha) && f.param(FRICTION) == Some(mup)
-            })
-            .and_then(|f| f.fit.as_ref())
+        self.group_fit(alpha, mup, q).and_then(GroupFit::determined)
     }
 
     fn column(&self, run: &Run, file: &str, x: &str, y: &str) -> Vec<(f64, f64)> {
@@ -211,13 +213,19 @@ fn fig2(d: &Data) -> Vec<Panel> {
         .log_x();
         for (c, &m) in mups.iter().enumerate() {
             let pts = d.points(q, |r| r.alpha == a2 && r.mup == m, |r| r.i);
-            if let (Some(f), Some(lo), Some(hi)) = (d.fit(a2, m, q), pts.first(), pts.last()) {
-                let xs = log_space(lo.0, hi.0, 40);
-                p.series.push(Series::line(
-                    "",
-                    c,
-                    xs.iter().map(|&x| (x, f.eval(x))).collect(),
-                ));
+            let g = d.group_fit(a2, m, q);
+            if let (Some(g), Some(lo), Some(hi)) = (g, pts.first(), pts.last()) {
+                if let Some(f) = &g.fit {
+                    let xs = log_space(lo.0, hi.0, 40);
+                    let line = Series::line("", c, xs.iter().map(|&x| (x, f.eval(x))).collect());
+                    // A fit the data do not determine: dashed (and its
+                    // limit left out of the quasistatic panels).
+                    p.series.push(if g.undetermined.is_empty() {
+                        line
+                    } else {
+                        line.dashed()
+                    });
+                }
             }
             p.series.push(Series::markers(mup_label(m), c, pts));
         }
@@ -744,6 +752,17 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
         })
         .collect();
     let mut report = PlotReport::default();
+    let undetermined = fits
+        .iter()
+        .filter(|f| f.fit.is_some() && !f.undetermined.is_empty())
+        .count();
+    if undetermined > 0 {
+        report.skipped.push(format!(
+            "{undetermined} fits are not determined by the data (fits.csv says why): their \
+             curves are dashed and their quasistatic limits left out; fix beta (--beta 1) or \
+             add runs at more I"
+        ));
+    }
     if runs.is_empty() {
         return Err(format!(
             "{} has no finished run in runs.csv: nothing to plot",

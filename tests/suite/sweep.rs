@@ -205,13 +205,28 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(a.join("fits.json")).unwrap()).unwrap();
     assert_eq!(json["fits"].as_array().unwrap().len(), 20);
+    // Three points cannot determine three parameters: every fit says so.
+    let free = std::fs::read_to_string(a.join("fits.csv")).unwrap();
+    assert_eq!(
+        free.lines()
+            .filter(|l| l.contains(",false,")
+                && l.contains("not determined: 3 points for 3 parameters"))
+            .count(),
+        20,
+        "{free}"
+    );
+    assert!(
+        text(&o).contains("20 of them not determined"),
+        "{}",
+        text(&o)
+    );
 
     // beta fixed: 2 parameters per fit, dof = 1, noted.
     let o = rodflow(&["fit", a.to_str().unwrap(), "--i-max", "0.3", "--beta", "1"]);
     assert!(o.status.success(), "{}", text(&o));
     let fixed = std::fs::read_to_string(a.join("fits.csv")).unwrap();
     assert_eq!(
-        fixed.lines().filter(|l| l.ends_with(",beta fixed")).count(),
+        fixed.lines().filter(|l| l.contains(",beta fixed")).count(),
         20,
         "{fixed}"
     );
@@ -228,8 +243,8 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
         assert!(p > 0.0 && p <= 1.0, "{line}");
     }
 
-    // Figures: every one has data here.
-    let o = rodflow(&["plot", a.to_str().unwrap(), "--i-max", "0.3"]);
+    // Figures: every one has data here (beta fixed: limits determined).
+    let o = rodflow(&["plot", a.to_str().unwrap(), "--i-max", "0.3", "--beta", "1"]);
     assert!(o.status.success(), "{}", text(&o));
     for name in [
         "fig2_rheology",
