@@ -22,6 +22,9 @@ struct SweepTerminal {
     /// Warnings already shown: the same advice for every run of a grid is
     /// printed once (each run's log.txt has all of them).
     shown: Mutex<std::collections::HashSet<String>>,
+    /// Runs that warned of a drift (counted, not printed one by one: the
+    /// `drift` column of runs.csv lists them).
+    drifts: Mutex<std::collections::HashSet<String>>,
 }
 
 fn line(o: &Overview) -> String {
@@ -71,6 +74,10 @@ impl SweepMonitor for SweepTerminal {
     }
 
     fn message(&self, run: &str, text: &str) {
+        if text.contains(" drifts within the steady window") {
+            self.drifts.lock().expect("lock").insert(run.to_string());
+            return;
+        }
         if text.starts_with("warning") && !self.shown.lock().expect("lock").insert(text.to_string())
         {
             return;
@@ -281,6 +288,7 @@ pub fn sweep(request: Request) -> Result<Ended, Report> {
         }),
         last: Mutex::new(None),
         shown: Mutex::new(Default::default()),
+        drifts: Mutex::new(Default::default()),
     };
     let options = SweepOptions {
         jobs,
@@ -316,6 +324,14 @@ pub fn sweep(request: Request) -> Result<Ended, Report> {
             if *status == Status::Failed {
                 println!("  failed {name}: {}", error.as_deref().unwrap_or("?"));
             }
+        }
+        let drifts = monitor.drifts.lock().expect("lock").len();
+        if drifts > 0 {
+            println!(
+                "{drifts} runs drift within their steady window (the `drift` column of runs.csv \
+                 says in what; each run's log.txt has the numbers): their error bars there are \
+                 too small; run longer (raise run.strain in the sweep file and start it again)"
+            );
         }
         if elsewhere > 0 && !outcome.interrupted {
             println!(
@@ -398,7 +414,12 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
         if undetermined > 0 {
             format!(
                 "; {undetermined} of them not determined by the data (marked; drawn dashed, \
-                 their limits left out): fix beta (--beta 1) or add runs at more I"
+                 their limits left out): {}",
+                if options.beta.is_some() {
+                    "add runs at more I, or longer ones"
+                } else {
+                    "fix beta (--beta 1) or add runs at more I"
+                }
             )
         } else {
             String::new()

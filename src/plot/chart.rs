@@ -284,10 +284,14 @@ fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     if !lo.is_finite() {
         return None;
     }
+    // One value (e.g. a single point on a log axis at 1, where lo = 0):
+    // a tenth of it, or of a decade, either side.
     let pad = if hi > lo {
         0.06 * (hi - lo)
+    } else if lo != 0.0 {
+        0.1 * lo.abs()
     } else {
-        0.1 * lo.abs().max(1e-3)
+        0.1
     };
     Some((lo - pad, hi + pad))
 }

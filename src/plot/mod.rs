@@ -759,8 +759,12 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
     if undetermined > 0 {
         report.skipped.push(format!(
             "{undetermined} fits are not determined by the data (fits.csv says why): their \
-             curves are dashed and their quasistatic limits left out; fix beta (--beta 1) or \
-             add runs at more I"
+             curves are dashed and their quasistatic limits left out; {}",
+            if options.beta.is_some() {
+                "add runs at more I, or longer ones"
+            } else {
+                "fix beta (--beta 1) or add runs at more I"
+            }
         ));
     }
     if runs.is_empty() {
