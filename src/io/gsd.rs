@@ -440,12 +440,18 @@ impl GsdFile {
         if u64_at(0) != MAGIC {
             return Err(bad("not a GSD file"));
         }
-        let (index_location, index_allocated) = (u64_at(8) as usize, u64_at(16) as usize);
-        let (names_location, names_blocks) = (u64_at(24) as usize, u64_at(32) as usize);
-        let end = names_location + names_blocks * NAME_BLOCK as usize;
-        if end > bytes.len() || index_location + index_allocated * 32 > bytes.len() {
+        // Checked: a corrupt header may hold any numbers.
+        let span = |at: u64, count: u64, size: u64| -> Option<(usize, usize)> {
+            let end = count.checked_mul(size)?.checked_add(at)?;
+            (end <= bytes.len() as u64).then_some((at as usize, end as usize))
+        };
+        let (Some((index_location, _)), Some((names_location, end))) = (
+            span(u64_at(8), u64_at(16), 32),
+            span(u64_at(24), u64_at(32), NAME_BLOCK),
+        ) else {
             return Err(bad("index or name list past the end of the file"));
-        }
+        };
+        let index_allocated = u64_at(16) as usize;
         let names: Vec<String> = bytes[names_location..end]
             .split(|b| *b == 0)
             .take_while(|n| !n.is_empty())
@@ -483,9 +489,12 @@ impl GsdFile {
             .iter()
             .find(|e| e.frame == frame && e.id == id)?;
         let kind = GsdType::from_id(e.kind)?;
-        let len = e.n as usize * e.m as usize * kind.size();
-        let start = e.location as usize;
-        Some((kind, e.n, e.m, self.bytes.get(start..start + len)?))
+        let len =
+            e.n.checked_mul(e.m as u64)?
+                .checked_mul(kind.size() as u64)?;
+        let end = e.location.checked_add(len)?;
+        let range = usize::try_from(e.location).ok()?..usize::try_from(end).ok()?;
+        Some((kind, e.n, e.m, self.bytes.get(range)?))
     }
 
     /// A `float32` chunk as values.
