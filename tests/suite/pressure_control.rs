@@ -55,3 +55,72 @@ fn friction_does_not_depend_on_the_gain() {
         "mu = {mu_a} +- {ea} (g/2) vs {mu_b} +- {eb} (2g)"
     );
 }
+
+/// The barostat's step response (a measurement, not a check: run with
+/// `cargo test --release --test suite -- --ignored --nocapture step_response`).
+/// Measured (2026-12-16, gain 1): monotone rise, 0.12 of the new level
+/// after 1 collision time, 0.39 after 4, 0.68 after 10, 0.93 after 20
+/// (63% after 9-15 t_c, about 0.05-0.09 strain at I = 0.1); beyond ~30 t_c
+/// the two copies have decorrelated and the difference is noise (+-30% of
+/// the level), so a small overshoot there cannot be told from it. No
+/// oscillation on the barostat's own time scale.
+/// From 4 sheared states of 400 rods at I = 0.1, the same state is run
+/// twice, once with p_y raised by 20%; the difference of ln L_y between
+/// the two (which removes most of the common fluctuation) shows how the
+/// box answers: its time constant, and whether it overshoots the new level.
+#[test]
+#[ignore = "measurement: prints the barostat's step response"]
+fn step_response() {
+    let cfg =
+        Config::from_toml("[particles]\ncount = 400\n[shear]\ninertial_number = 0.1\n").unwrap();
+    let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+    rodflow::prepare::start_shear(&mut sim, &cfg);
+    let d = cfg.derived();
+    let steps_per_strain = (1.0 / (d.shear_rate * d.dt)).round() as usize;
+    for _ in 0..steps_per_strain {
+        sim.step().unwrap();
+    }
+    let steps = 8000;
+    let mut mean = vec![0.0; steps];
+    let starts = 4;
+    for _ in 0..starts {
+        for _ in 0..steps_per_strain / 2 {
+            sim.step().unwrap();
+        }
+        let (mut a, mut b) = (sim.clone(), sim.clone());
+        b.barostat.target *= 1.2;
+        for m in mean.iter_mut() {
+            a.step().unwrap();
+            b.step().unwrap();
+            *m += (b.domain.ly.ln() - a.domain.ly.ln()) / starts as f64;
+        }
+    }
+    let tail = 5 * steps / 8;
+    let level = mean[tail..].iter().sum::<f64>() / (steps - tail) as f64;
+    let t63 = mean
+        .iter()
+        .position(|&x| x / level >= 1.0 - (-1.0f64).exp());
+    let peak = mean
+        .iter()
+        .cloned()
+        .fold(0.0, |m: f64, x| if x.abs() > m.abs() { x } else { m });
+    let tc_steps = d.collision_time / d.dt;
+    println!(
+        "p_y +20%: ln L_y moves by {level:.5} (new level, mean of the last 3/8); \
+         63% reached after {:?} steps = {:.1} collision times = {:.4} strain; \
+         the largest excursion is {:.0}% of the new level",
+        t63,
+        t63.map_or(f64::NAN, |s| s as f64 / tc_steps),
+        t63.map_or(f64::NAN, |s| s as f64 / steps_per_strain as f64),
+        100.0 * peak / level
+    );
+    for k in [
+        1, 10, 50, 100, 200, 500, 1000, 1500, 2000, 3000, 4000, 6000, 7999,
+    ] {
+        println!(
+            "  step {k:5} ({:6.2} t_c): {:.3} of the new level",
+            k as f64 / tc_steps,
+            mean[k] / level
+        );
+    }
+}
