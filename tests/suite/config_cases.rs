@@ -206,3 +206,39 @@ fn good_configs_are_accepted() {
         Config::from_toml(text).unwrap_or_else(|e| panic!("`{text}` refused: {e}"));
     }
 }
+
+/// The closing line of a run: steady means with error bars (phi and z
+/// too), the window's start to two decimals, and no NaN for a short run.
+#[test]
+fn the_closing_line_has_error_bars() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+        .args(["run", "--out", tmp.path().join("r").to_str().unwrap()])
+        .args(["--set", "particles.count=100", "--set", "run.strain=0.3"])
+        .args([
+            "--set",
+            "trajectory.enabled=false",
+            "--set",
+            "deformation.enabled=false",
+        ])
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    let line = e.lines().find(|l| l.starts_with("steady state")).expect(&e);
+    assert!(line.contains("phi = ") && line.contains("z = "), "{line}");
+    assert_eq!(line.matches("+-").count(), 4, "{line}");
+    assert!(!line.contains("NaN"), "{line}");
+    let from = line
+        .split("strain >= ")
+        .nth(1)
+        .unwrap()
+        .split(')')
+        .next()
+        .unwrap();
+    assert!(
+        from.split('.').nth(1).is_some_and(|d| d.len() == 2),
+        "{line}"
+    );
+    assert!(e.contains("figures in"), "{e}");
+}
