@@ -53,6 +53,15 @@ pub struct GroupFit {
     pub undetermined: Vec<String>,
 }
 
+/// What to do about fits the data do not determine.
+pub fn undetermined_advice(options: &FitOptions) -> &'static str {
+    if options.beta.is_some() {
+        "add runs at more I, or longer ones"
+    } else {
+        "fix beta (--beta 1) or add runs at more I"
+    }
+}
+
 /// Below this p-value a fit is called poor.
 pub const POOR_P_VALUE: f64 = 1e-3;
 

@@ -402,10 +402,7 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
             None => println!("{:<28} {:<10} no fit: {}", group.join(" "), f.quantity, f.reason.as_deref().unwrap_or("")),
         }
     }
-    let undetermined = fits
-        .iter()
-        .filter(|f| f.fit.is_some() && !f.undetermined.is_empty())
-        .count();
+    let undetermined = fits.iter().filter(|f| !f.undetermined.is_empty()).count();
     println!(
         "{ok} of {} fits written to {} and {}{}",
         fits.len(),
@@ -415,11 +412,7 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
             format!(
                 "; {undetermined} of them not determined by the data (marked; drawn dashed, \
                  their limits left out): {}",
-                if options.beta.is_some() {
-                    "add runs at more I, or longer ones"
-                } else {
-                    "fix beta (--beta 1) or add runs at more I"
-                }
+                crate::analysis::undetermined_advice(options)
             )
         } else {
             String::new()

@@ -76,10 +76,15 @@ pub fn steady_window(rows: &[Row], config: &Config) -> Window {
     }
 }
 
-/// `{column: {"mean", "stderr", "n_eff"}}` over `rows[window.first_row..]`,
-/// and `"steady_window"`.
-pub fn averages(rows: &[Row], window: &Window) -> Map<String, Value> {
-    let kept = &rows[window.first_row.min(rows.len())..];
+/// The rows of the steady window.
+pub fn kept<'a>(rows: &'a [Row], window: &Window) -> &'a [Row] {
+    &rows[window.first_row.min(rows.len())..]
+}
+
+/// `{column: {"mean", "stderr", "n_eff"}}` over the window's rows, and
+/// `"steady_window"` with the window's `drifts` ([`drift`]).
+pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Map<String, Value> {
+    let kept = kept(rows, window);
     let mut out = Map::new();
     for (k, name) in COLUMNS.iter().enumerate() {
         if CLOCK_COLUMNS.contains(name) {
@@ -107,8 +112,8 @@ pub fn averages(rows: &[Row], window: &Window) -> Map<String, Value> {
         );
     }
     out.insert("power_balance".into(), power_balance(kept));
-    let drifts: Vec<Value> = drift(kept)
-        .into_iter()
+    let drifts: Vec<Value> = drifts
+        .iter()
         .map(|d| {
             json!({
                 "column": d.column,

@@ -729,6 +729,45 @@ fn fig8(d: &Data, alpha: f64) -> Vec<Panel> {
         .collect()
 }
 
+/// A figure to draw: file name, title, panels, columns, pixels per panel.
+type Planned = (String, String, Vec<Panel>, usize, (u32, u32));
+
+/// Draw `figures` into `out` as PNG and SVG, leaving out the panels
+/// without data and the figures without any, each with a message saying
+/// `why` (a panel's, a figure's).
+fn save_figures(
+    out: &Path,
+    figures: Vec<Planned>,
+    (panel_why, figure_why): (&str, &str),
+    report: &mut PlotReport,
+) -> Result<(), String> {
+    for (name, title, panels, columns, size) in figures {
+        let (keep, drop): (Vec<Panel>, Vec<Panel>) = panels.into_iter().partition(Panel::has_data);
+        for p in &drop {
+            report.skipped.push(format!(
+                "{name}: panel \"{}\" left out: {panel_why}",
+                p.title
+            ));
+        }
+        if keep.is_empty() {
+            report
+                .skipped
+                .push(format!("{name}: skipped: {figure_why}"));
+            continue;
+        }
+        let figure = Figure {
+            title,
+            panels: keep,
+            columns,
+            panel_size: size,
+        };
+        report
+            .written
+            .extend(chart::save(&figure, &out.join(&name))?);
+    }
+    Ok(())
+}
+
 /// Draw every figure the sweep in `dir` has data for into `dir/figures`.
 pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String> {
     let table = RunsTable::read(dir)?;
@@ -752,19 +791,12 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
         })
         .collect();
     let mut report = PlotReport::default();
-    let undetermined = fits
-        .iter()
-        .filter(|f| f.fit.is_some() && !f.undetermined.is_empty())
-        .count();
+    let undetermined = fits.iter().filter(|f| !f.undetermined.is_empty()).count();
     if undetermined > 0 {
         report.skipped.push(format!(
             "{undetermined} fits are not determined by the data (fits.csv says why): their \
              curves are dashed and their quasistatic limits left out; {}",
-            if options.beta.is_some() {
-                "add runs at more I, or longer ones"
-            } else {
-                "fix beta (--beta 1) or add runs at more I"
-            }
+            crate::analysis::undetermined_advice(options)
         ));
     }
     if runs.is_empty() {
@@ -781,8 +813,6 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
     let out = dir.join("figures");
     std::fs::create_dir_all(&out).map_err(|e| format!("creating {}: {e}", out.display()))?;
     let alphas = data.alphas();
-    // (file name, title, panels, columns, pixels per panel)
-    type Planned = (String, String, Vec<Panel>, usize, (u32, u32));
     let mut figures: Vec<Planned> = vec![
         (
             "fig2_rheology".into(),
@@ -844,30 +874,15 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
             (420, 230),
         ));
     }
-    for (name, title, panels, columns, size) in figures {
-        let (keep, drop): (Vec<Panel>, Vec<Panel>) = panels.into_iter().partition(Panel::has_data);
-        for p in &drop {
-            report.skipped.push(format!(
-                "{name}: panel \"{}\" left out: no data in the sweep",
-                p.title
-            ));
-        }
-        if keep.is_empty() {
-            report.skipped.push(format!(
-                "{name}: skipped: the sweep has no data for any of its panels"
-            ));
-            continue;
-        }
-        let figure = Figure {
-            title,
-            panels: keep,
-            columns,
-            panel_size: size,
-        };
-        report
-            .written
-            .extend(chart::save(&figure, &out.join(&name))?);
-    }
+    save_figures(
+        &out,
+        figures,
+        (
+            "no data in the sweep",
+            "the sweep has no data for any of its panels",
+        ),
+        &mut report,
+    )?;
     Ok(report)
 }
 

@@ -13,8 +13,8 @@
 //! A figure whose files are missing (an observer switched off) is skipped
 //! with a message.
 
-use super::chart::{ColourMap, Figure, Panel, Series};
-use super::{column_of, read_table, surface_cells_of, PlotReport};
+use super::chart::{ColourMap, Panel, Series};
+use super::{column_of, read_table, save_figures, surface_cells_of, Planned, PlotReport};
 use std::path::Path;
 
 /// The steady window and means of `summary.json` (what the figures need).
@@ -196,37 +196,37 @@ pub fn plot_run(dir: &Path) -> Result<PlotReport, String> {
         || dir.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let figures: Vec<(&str, String, Vec<Panel>, usize, (u32, u32))> = vec![
+    let figures: Vec<Planned> = vec![
         (
-            "run_timeseries",
+            "run_timeseries".into(),
             format!("{name}: time series (steady window shaded)"),
             timeseries,
             3,
             (480, 340),
         ),
         (
-            "run_orientation",
+            "run_orientation".into(),
             format!("{name}: orientation"),
             vec![o],
             1,
             (560, 400),
         ),
         (
-            "run_velocity",
+            "run_velocity".into(),
             format!("{name}: velocity fluctuations"),
             vec![v, a],
             2,
             (520, 380),
         ),
         (
-            "run_deformation",
+            "run_deformation".into(),
             format!("{name}: local deformation"),
             vec![d],
             1,
             (560, 400),
         ),
         (
-            "run_surface",
+            "run_surface".into(),
             format!("{name}: force and dissipation on the grain surface"),
             surface,
             2,
@@ -234,29 +234,11 @@ pub fn plot_run(dir: &Path) -> Result<PlotReport, String> {
         ),
     ];
     let mut report = PlotReport::default();
-    for (file, title, panels, columns, size) in figures {
-        let (keep, drop): (Vec<Panel>, Vec<Panel>) = panels.into_iter().partition(Panel::has_data);
-        for p in &drop {
-            report.skipped.push(format!(
-                "{file}: panel \"{}\" left out: no data in the run",
-                p.title
-            ));
-        }
-        if keep.is_empty() {
-            report
-                .skipped
-                .push(format!("{file}: skipped: the run wrote none of its files"));
-            continue;
-        }
-        let figure = Figure {
-            title,
-            panels: keep,
-            columns,
-            panel_size: size,
-        };
-        report
-            .written
-            .extend(super::chart::save(&figure, &out.join(file))?);
-    }
+    save_figures(
+        &out,
+        figures,
+        ("no data in the run", "the run wrote none of its files"),
+        &mut report,
+    )?;
     Ok(report)
 }

@@ -637,8 +637,9 @@ fn drive(
     let sim = &state.sim;
     let window = summary::steady_window(&state.rows, config);
     let averaged_from = window.from_strain;
-    let mut summary = summary::averages(&state.rows, &window);
-    for d in summary::drift(&state.rows[window.first_row.min(state.rows.len())..]) {
+    let drifts = summary::drift(summary::kept(&state.rows, &window));
+    let mut summary = summary::averages(&state.rows, &window, &drifts);
+    for d in &drifts {
         monitor.message(&format!(
             "warning: {} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
              {:.4} +- {:.2e} in its second ({:.1} standard errors apart); it wanders on times \

@@ -364,81 +364,12 @@ impl Simulation {
         }
     }
 
-    /// Whether the state holds together (a decoded checkpoint's): every
-    /// per-particle array of one length, identities unique, finite values,
-    /// unit quaternions, positive sizes and masses, a box, a valid pair
-    /// list. Says what is wrong.
+    /// Whether the state holds together (a decoded checkpoint's): the
+    /// particles ([`Particles::check`]) inside a box they fit, a time step,
+    /// a valid pair list. Says what is wrong.
     pub fn check_consistency(&self) -> Result<(), String> {
         let p = &self.particles;
-        let n = p.pos.len();
-        let lengths = [
-            ("id", p.id.len()),
-            ("vel", p.vel.len()),
-            ("orient", p.orient.len()),
-            ("ang_mom", p.ang_mom.len()),
-            ("axis", p.axis.len()),
-            ("omega", p.omega.len()),
-            ("force", p.force.len()),
-            ("torque", p.torque.len()),
-            ("radius", p.radius.len()),
-            ("half_length", p.half_length.len()),
-            ("mass", p.mass.len()),
-            ("inertia_par", p.inertia_par.len()),
-            ("inertia_perp", p.inertia_perp.len()),
-            ("volume", p.volume.len()),
-            ("inv_mass", p.inv_mass.len()),
-            ("inv_inertia_perp", p.inv_inertia_perp.len()),
-            ("inv_inertia_diff", p.inv_inertia_diff.len()),
-        ];
-        for (name, len) in lengths {
-            if len != n {
-                return Err(format!(
-                    "particles.{name} has {len} entries for {n} particles"
-                ));
-            }
-        }
-        let mut ids = p.id.clone();
-        ids.sort_unstable();
-        if ids.windows(2).any(|w| w[0] == w[1]) {
-            return Err("two particles share an identity".into());
-        }
-        for k in 0..n {
-            let vectors = [
-                p.pos[k],
-                p.vel[k],
-                p.ang_mom[k],
-                p.axis[k],
-                p.omega[k],
-                p.force[k],
-                p.torque[k],
-            ];
-            if !vectors.iter().all(|v| v.is_finite()) || !p.orient[k].is_finite() {
-                return Err(format!(
-                    "particle {k}: a non-finite position, velocity or force"
-                ));
-            }
-            if (p.orient[k].length() - 1.0).abs() > 1e-6 {
-                return Err(format!(
-                    "particle {k}: its orientation is not a unit quaternion"
-                ));
-            }
-            let positive = [
-                p.radius[k],
-                p.mass[k],
-                p.inertia_par[k],
-                p.inertia_perp[k],
-                p.volume[k],
-                p.inv_mass[k],
-            ];
-            if !positive.iter().all(|x| *x > 0.0 && x.is_finite())
-                || !(p.half_length[k] >= 0.0 && p.half_length[k].is_finite())
-                || !(p.inv_inertia_perp[k].is_finite() && p.inv_inertia_diff[k].is_finite())
-            {
-                return Err(format!(
-                    "particle {k}: a size, mass or moment of inertia out of range"
-                ));
-            }
-        }
+        p.check()?;
         let d = &self.domain;
         let sides = [d.lx, d.ly, d.lz];
         if !sides.iter().all(|l| *l > 0.0 && l.is_finite())

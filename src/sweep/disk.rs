@@ -43,10 +43,15 @@ pub fn status_of(
     claims: &Claims,
 ) -> (Status, Option<String>, Option<ClaimRecord>) {
     let dir = out.join("runs").join(name);
+    // Done needs no look at the claims (most runs of a long sweep).
+    let recorded = settled(&dir, hash);
+    if let Some((Status::Done, _)) = recorded {
+        return (Status::Done, None, None);
+    }
     let held = claims.held(name);
-    if let Some((status, error)) = settled(&dir, hash) {
-        // A failed run being retried shows as running.
-        if !(status == Status::Failed && held.is_some()) {
+    if let Some((status, error)) = recorded {
+        // Failed, unless it is being retried: then it shows as running.
+        if held.is_none() {
             return (status, error, None);
         }
     }

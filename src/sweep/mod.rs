@@ -159,9 +159,8 @@ pub enum SweepError {
 pub struct SweepOutcome {
     pub runs: Vec<(String, Status, Option<String>)>,
     pub interrupted: bool,
-    /// MPI rank of this process (0 without MPI) and the number of ranks.
+    /// MPI rank of this process (0 without MPI).
     pub rank: usize,
-    pub ranks: usize,
 }
 
 impl SweepOutcome {
@@ -233,7 +232,14 @@ pub fn run_sweep(
     let runs = spec.plan()?;
     let order = prepare(spec, &runs, out, options)?;
     let source = work::Local(Mutex::new(work::Queue::new(order)));
-    drive(spec, &runs, out, options, monitor, &source, None, (0, 1))
+    drive(spec, &runs, out, options, monitor, &source, None, 0)
+}
+
+/// Estimated one-core seconds of each run.
+fn costs(runs: &[PlannedRun]) -> Vec<f64> {
+    runs.iter()
+        .map(|r| cost::estimated_seconds(&r.config))
+        .collect()
 }
 
 /// Make the directory, write `sweep.toml` and `plan.json`, and return the
@@ -252,13 +258,9 @@ fn prepare(
     disk::Plan::of(runs, spec.threads_per_run.max(1))
         .write(out)
         .map_err(io_error(format!("writing {}/plan.json", out.display())))?;
-    let costs: Vec<f64> = runs
-        .iter()
-        .map(|r| cost::estimated_seconds(&r.config))
-        .collect();
-    let shard_of = options.shard.map(|s| (s, shard::assign(&costs, s.of)));
-    let mut order: Vec<usize> = (0..runs.len())
-        .filter(|&i| shard_of.as_ref().is_none_or(|(s, of)| of[i] == s.task))
+    let costs = costs(runs);
+    let mut order: Vec<usize> = in_shard(&costs, options.shard)
+        .into_iter()
         .filter(|&i| {
             let dir = runs_dir.join(&runs[i].name);
             match disk::settled(&dir, &disk::hash_of(&runs[i].config)) {
@@ -273,17 +275,14 @@ fn prepare(
     Ok(order)
 }
 
-/// The runs of this worker's shard (all without one).
-fn in_shard(runs: &[PlannedRun], shard: Option<Shard>) -> Vec<usize> {
+/// The runs of this worker's shard (all without one), from the runs'
+/// estimated `costs`.
+fn in_shard(costs: &[f64], shard: Option<Shard>) -> Vec<usize> {
     match shard {
-        None => (0..runs.len()).collect(),
+        None => (0..costs.len()).collect(),
         Some(s) => {
-            let costs: Vec<f64> = runs
-                .iter()
-                .map(|r| cost::estimated_seconds(&r.config))
-                .collect();
-            let of = shard::assign(&costs, s.of);
-            (0..runs.len()).filter(|&i| of[i] == s.task).collect()
+            let of = shard::assign(costs, s.of);
+            (0..costs.len()).filter(|&i| of[i] == s.task).collect()
         }
     }
 }
@@ -300,7 +299,7 @@ fn drive(
     monitor: &dyn SweepMonitor,
     source: &dyn WorkSource,
     jobs: Option<usize>,
-    (rank, ranks): (usize, usize),
+    rank: usize,
 ) -> Result<SweepOutcome, SweepError> {
     let threads = spec.threads_per_run.max(1);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -313,16 +312,17 @@ fn drive(
         .max(1);
     let stale_after = options.stale_after();
     let claims = Claims::new(out, Worker::this_process(), stale_after);
-    let slots: Vec<Slot> = runs
+    let costs = costs(runs);
+    let slots: Vec<Slot> = costs
         .iter()
-        .map(|r| Slot {
+        .map(|&cost| Slot {
             status: Status::Pending,
             error: None,
             here: false,
             ran_here: false,
             fraction: 0.0,
             start_fraction: 0.0,
-            cost: cost::estimated_seconds(&r.config),
+            cost,
         })
         .collect();
     let shared = Shared {
@@ -394,7 +394,7 @@ fn drive(
     monitor.update(&overview(runs, &shared, started, jobs, threads));
     let slots = shared.slots.lock().expect("slots");
     Ok(SweepOutcome {
-        runs: in_shard(runs, options.shard)
+        runs: in_shard(&costs, options.shard)
             .into_iter()
             .map(|i| {
                 (
@@ -406,7 +406,6 @@ fn drive(
             .collect(),
         interrupted: stop.load(Ordering::SeqCst),
         rank,
-        ranks,
     })
 }
 

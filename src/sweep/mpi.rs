@@ -60,7 +60,7 @@ pub fn run(
             let_go: Mutex::new(0),
             ranks: size,
         };
-        drive(spec, &runs, out, options, monitor, &hub, Some(1), (0, size))
+        drive(spec, &runs, out, options, monitor, &hub, Some(1), 0)
     } else {
         let rank_source = Rank {
             world: &world,
@@ -75,7 +75,7 @@ pub fn run(
             &Quiet,
             &rank_source,
             Some(1),
-            (rank, size),
+            rank,
         )
     };
     // Every rank has finished with the directory before rank 0 returns

@@ -117,7 +117,9 @@ mod tests {
             load.iter().cloned().fold(f64::INFINITY, f64::min),
             load.iter().cloned().fold(0.0, f64::max),
         );
-        assert!(hi - lo <= 19.0, "{load:?}");
+        // Longest first to the least loaded: the spread is at most one run.
+        let largest = costs.iter().cloned().fold(0.0, f64::max);
+        assert!(hi - lo <= largest, "{load:?}");
         assert_eq!(assign(&costs, 1), vec![0; 50]);
     }
 

@@ -71,14 +71,37 @@ fn text(o: &Output) -> String {
     )
 }
 
-fn sweep(spec: &Path, out: &Path) -> Output {
-    rodflow(&[
+/// `rodflow sweep SPEC --out OUT --quiet`.
+fn sweep_command(spec: &Path, out: &Path) -> Command {
+    let mut c = Command::new(BIN);
+    c.args([
         "sweep",
         spec.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--quiet",
-    ])
+    ]);
+    c
+}
+
+fn sweep(spec: &Path, out: &Path) -> Output {
+    sweep_command(spec, out).output().unwrap()
+}
+
+/// Started with its output captured, not waited for.
+fn spawn_piped(command: &mut Command) -> std::process::Child {
+    command
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Whether the run directory `dir` holds a checkpoint.
+fn has_checkpoint(dir: &Path) -> bool {
+    std::fs::read_dir(dir.join("checkpoints"))
+        .map(|mut c| c.any(|f| f.is_ok_and(|f| f.path().extension().is_some_and(|x| x == "ckpt"))))
+        .unwrap_or(false)
 }
 
 /// A run that is running and has written a checkpoint.
@@ -88,12 +111,7 @@ fn running_with_checkpoint(out: &Path) -> bool {
     };
     entries.filter_map(Result::ok).any(|e| {
         let d = e.path();
-        !d.join("sweep_status.json").exists()
-            && std::fs::read_dir(d.join("checkpoints"))
-                .map(|mut c| {
-                    c.any(|f| f.is_ok_and(|f| f.path().extension().is_some_and(|x| x == "ckpt")))
-                })
-                .unwrap_or(false)
+        !d.join("sweep_status.json").exists() && has_checkpoint(&d)
     })
 }
 
@@ -106,14 +124,7 @@ fn done_count(out: &Path) -> usize {
 /// Start the sweep, wait until some run is part-way with a checkpoint and
 /// at least `done` runs are finished, then send `signal`.
 fn interrupt(spec: &Path, out: &Path, done: usize, signal: &str) -> std::process::ExitStatus {
-    let mut child = Command::new(BIN)
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
+    let mut child = sweep_command(spec, out)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -468,19 +479,7 @@ acf_window = 0.3
 "#;
 
 fn worker(spec: &Path, out: &Path, extra: &[&str]) -> std::process::Child {
-    Command::new(BIN)
-        .args([
-            "sweep",
-            spec.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+    spawn_piped(sweep_command(spec, out).args(extra))
 }
 
 fn claims_of(out: &Path) -> Vec<(String, Vec<serde_json::Value>)> {
@@ -545,13 +544,7 @@ fn holds_run_with_checkpoint(out: &Path, pid: u32) -> Option<String> {
     claims_of(out).into_iter().find_map(|(run, gens)| {
         let g = gens.last()?;
         let mine = g["pid"].as_u64() == Some(pid as u64) && g["released"].is_null();
-        let ckpt = std::fs::read_dir(out.join("runs").join(&run).join("checkpoints"))
-            .map(|c| {
-                c.filter_map(Result::ok)
-                    .any(|f| f.path().extension().is_some_and(|x| x == "ckpt"))
-            })
-            .unwrap_or(false);
-        (mine && ckpt).then_some(run)
+        (mine && has_checkpoint(&out.join("runs").join(&run))).then_some(run)
     })
 }
 
@@ -712,19 +705,20 @@ fn cluster_job_array_script_for_every_task() {
     // As Slurm sets them for `--array=1-3`: tasks 1, 2, 3 at once.
     let tasks: Vec<_> = (1..=3)
         .map(|id| {
-            Command::new("bash")
-                .arg(&script)
-                .env("SLURM_SUBMIT_DIR", tmp.path())
-                .env("SLURM_ARRAY_JOB_ID", "4242")
-                .env("SLURM_ARRAY_TASK_ID", id.to_string())
-                .env("SLURM_ARRAY_TASK_MIN", "1")
-                .env("SLURM_ARRAY_TASK_MAX", "3")
-                .env("SLURM_ARRAY_TASK_STEP", "1")
-                .env("SLURM_ARRAY_TASK_COUNT", "3")
-                .env("SWEEP", &spec)
-                .env("OUT", &out)
-                .env("RODFLOW", BIN)
-                .output_async()
+            spawn_piped(
+                Command::new("bash")
+                    .arg(&script)
+                    .env("SLURM_SUBMIT_DIR", tmp.path())
+                    .env("SLURM_ARRAY_JOB_ID", "4242")
+                    .env("SLURM_ARRAY_TASK_ID", id.to_string())
+                    .env("SLURM_ARRAY_TASK_MIN", "1")
+                    .env("SLURM_ARRAY_TASK_MAX", "3")
+                    .env("SLURM_ARRAY_TASK_STEP", "1")
+                    .env("SLURM_ARRAY_TASK_COUNT", "3")
+                    .env("SWEEP", &spec)
+                    .env("OUT", &out)
+                    .env("RODFLOW", BIN),
+            )
         })
         .collect();
     let mut shards = Vec::new();
@@ -751,19 +745,6 @@ fn cluster_job_array_script_for_every_task() {
     // Each run was claimed once: the shards do not overlap.
     for (run, gens) in claims_of(&out) {
         assert_eq!(gens.len(), 1, "{run}: {gens:?}");
-    }
-}
-
-trait Async {
-    fn output_async(&mut self) -> std::process::Child;
-}
-
-impl Async for Command {
-    fn output_async(&mut self) -> std::process::Child {
-        self.stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap()
     }
 }
 
@@ -802,9 +783,7 @@ fn cluster_mpirun_three_ranks_sigtermed_and_rerun() {
             .iter()
             .filter(|(run, g)| {
                 g.last().is_some_and(|c| c["released"].is_null())
-                    && std::fs::read_dir(out.join("runs").join(run).join("checkpoints"))
-                        .map(|c| c.count() > 0)
-                        .unwrap_or(false)
+                    && has_checkpoint(&out.join("runs").join(run))
             })
             .count();
         (n >= 2).then_some(())
