@@ -133,7 +133,9 @@ pub fn write_lammps_parameters(
     writeln!(out, "variable xmu equal {}", law.friction)?;
     writeln!(out, "variable pyy equal {}", config.shear.pressure)?;
     writeln!(out, "variable pdamp equal {}", 10.0 * d.collision_time)?;
-    writeln!(out, "variable skin equal {}", sim.neighbours.skin)
+    // The configured skin, not the adapted one of the moment: LAMMPS keeps
+    // its skin fixed, and this is the one it was compared with before.
+    writeln!(out, "variable skin equal {}", config.neighbour.skin)
 }
 
 /// Write a sphere packing as a LAMMPS data file (`atom_style sphere`,
