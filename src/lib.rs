@@ -15,9 +15,16 @@
 //! - [`bench`]: the timed workload of `rodflow bench`;
 //! - [`sweep`], [`analysis`], [`plot`]: grids of runs, the mu(I) fits, the paper's figures;
 //! - [`validate`]: rodflow against LAMMPS and published values (`rodflow validate`).
+//!
+//! Features: `cli` (default) adds the command line ([`cli`], the `rodflow`
+//! binary) and `plot`; `plot` the figures ([`plot`]) and [`validate`]
+//! (its report has a figure); `mpi` the MPI sweep. Without default features
+//! the library is the engine alone: simulation, runs, observers, sweeps,
+//! fits and file formats (the Python bindings in `python/` build it so).
 
 pub mod analysis;
 pub mod bench;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod config;
 pub mod contact;
@@ -30,11 +37,13 @@ pub mod lanes;
 pub mod neighbour;
 pub mod observe;
 pub mod particles;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod prepare;
 pub mod runner;
 pub mod sim;
 pub mod sweep;
+#[cfg(feature = "plot")]
 pub mod validate;
 
 pub use config::Config;
