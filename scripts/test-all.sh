@@ -1,19 +1,22 @@
 #!/usr/bin/env bash
 # Every test: the Rust unit and integration tests, the physics tests, the
 # trajectory check against the `gsd` Python reader, `rodflow validate
-# --quick`, and the MPI sweep test
-# (built with `--features mpi`, when OpenMPI is installed).
+# --quick`, the Python bindings (built with maturin, tested with pytest
+# against the command line), and the MPI sweep test (built with
+# `--features mpi`, when OpenMPI is installed).
 #
 #   scripts/test-all.sh            # what .ci/run runs
 #
-# Needs: python3 with the `gsd` package (`python3 -m pip install gsd`);
+# Needs: python3 with pip (it installs `gsd`, and for the bindings
+# `maturin`, `pytest`, `numpy`, `pandas`, when missing);
 # for the MPI test, OpenMPI and libclang (Debian/Ubuntu:
 # `apt-get install libopenmpi-dev openmpi-bin clang libclang-dev`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+pip_install() { python3 -m pip install --quiet --disable-pip-version-check "$@"; }
 if ! python3 -c "import gsd" 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check gsd
+    pip_install gsd
 fi
 
 # Everything with the default features first: the same build as `cargo
@@ -25,6 +28,15 @@ cargo test --release
 # numbers, and the published checks on the committed paper campaign
 # (about a minute on 2 cores; exit code 2 when a check fails).
 ./target/release/rodflow validate --quick --out target/validate-quick
+
+# The Python bindings: `pip install ./python` builds them (maturin, a
+# release build of the engine without its command line), then pytest
+# compares them with the binary built above.
+if ! python3 -c "import maturin, pytest, numpy, pandas" 2>/dev/null; then
+    pip_install maturin pytest numpy pandas
+fi
+pip_install ./python
+RODFLOW_BIN="$PWD/target/release/rodflow" python3 -m pytest -q python/tests
 
 if command -v mpirun >/dev/null && command -v mpicc >/dev/null \
     && { [ -n "${LIBCLANG_PATH:-}" ] || ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 \
