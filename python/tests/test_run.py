@@ -102,7 +102,10 @@ def test_resume_extends_a_finished_run(tmp_path, cli):
 
 INTERRUPTED = textwrap.dedent(
     """
-    import sys, rodflow
+    import signal, sys, rodflow
+    # As in a terminal: a process started in the background (CI) inherits
+    # SIGINT ignored, and Python then installs no handler.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     cfg = rodflow.Config(None, ["particles.count=300", "run.strain=6.0"])
     try:
         rodflow.run(cfg, out=sys.argv[1], quiet=True)

@@ -10,6 +10,7 @@ pub mod observers;
 pub mod orientation;
 pub mod steady;
 pub mod stress;
+pub mod structure;
 pub mod summary;
 pub mod surface;
 pub mod timeseries;

@@ -22,13 +22,15 @@
 //! `power_balance` compares the means over the steady window);
 //! `v2 = <|v*|^2> / (gamma_dot d)^2` and per component; angles in degrees
 //! (see `observe::orientation`); `eps_loc`, `omega_loc` over `gamma_dot`
-//! across the regions of `observe::deformation`.
+//! across the regions of `observe::deformation`; `q6` and `layering`, the
+//! structural order of the centres (`observe::structure`).
 
 use crate::config::Config;
 use crate::observe::contacts::contact_stats;
 use crate::observe::deformation::{local_rates, mean_std};
 use crate::observe::orientation::orientation;
 use crate::observe::stress::{add, Tensor};
+use crate::observe::structure::structure;
 use crate::observe::velocity::{fluctuations_by_id, mean_square};
 use crate::particles::shape::volume_equivalent_diameter;
 use crate::sim::Simulation;
@@ -79,6 +81,8 @@ pub const COLUMNS: &[&str] = &[
     "eps_loc_std",
     "omega_loc_mean",
     "omega_loc_std",
+    "q6",
+    "layering",
 ];
 
 /// Columns that describe where a row is, not what was measured.
@@ -148,6 +152,7 @@ impl Sampler {
             (em, es, wm, ws)
         };
         let ratio = |a: f64, b: f64| if b != 0.0 { a / b } else { f64::NAN };
+        let (q6, layering) = structure(sim, pc.diameter);
         let row = vec![
             sim.step as f64,
             sim.time,
@@ -194,6 +199,8 @@ impl Sampler {
             eps_std,
             omega_mean,
             omega_std,
+            q6,
+            layering,
         ];
         debug_assert_eq!(row.len(), COLUMNS.len());
         *self = Sampler::default();
