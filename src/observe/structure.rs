@@ -87,6 +87,9 @@ pub fn averaged_q6(pos: &[DVec3], domain: &crate::domain::LeesEdwardsBox, r_cut:
     if n < 2 {
         return f64::NAN;
     }
+    if !(r_cut.is_finite() && r_cut > 0.0) {
+        return f64::NAN;
+    }
     let norm = normalisation();
     let mut grid = CellGrid::default();
     grid.build(pos, domain, r_cut);
@@ -162,6 +165,10 @@ pub fn averaged_q6(pos: &[DVec3], domain: &crate::domain::LeesEdwardsBox, r_cut:
 /// `|1/N sum_j exp(i k y_j)|` over `k = 2 pi n / L_y` with `L_y / n` in
 /// `[lo, hi]`.
 pub fn layering(y: impl Iterator<Item = f64>, ly: f64, lo: f64, hi: f64) -> f64 {
+    // (A box of over a million layers is not a packing: no answer.)
+    if !(ly.is_finite() && lo > 0.0 && hi >= lo && ly / lo < 1e6) {
+        return f64::NAN;
+    }
     let n_lo = (ly / hi).ceil().max(1.0) as usize;
     let n_hi = (ly / lo).floor() as usize;
     if n_hi < n_lo {
@@ -202,6 +209,38 @@ pub fn structure(sim: &Simulation, diameter: f64) -> (f64, f64) {
     let q6 = averaged_q6(&p.pos, &sim.domain, r_cut);
     let layers = layering(p.pos.iter().map(|x| x.y), sim.domain.ly, 0.6 * diameter, 1.5 * diameter);
     (q6, layers)
+}
+
+/// Mean `q6` above which the packing has (partly) crystallised: amorphous
+/// packings of spheres stay at 0.14-0.20, rods lower; a perfect fcc is 0.575.
+pub const Q6_ORDERED: f64 = 0.25;
+
+/// Mean `layering` above which the packing has layered: `0.3`, or five
+/// times the `1/sqrt(N)` of uncorrelated centres for small packings.
+pub fn layering_ordered(particles: usize) -> f64 {
+    0.3f64.max(5.0 / (particles.max(1) as f64).sqrt())
+}
+
+/// The verdict on the steady window's mean `q6` and `layering`: `None`
+/// when amorphous, else a warning to show.
+pub fn ordered(q6: f64, layering: f64, particles: usize) -> Option<String> {
+    let crystal = q6 > Q6_ORDERED;
+    let layers = layering > layering_ordered(particles);
+    if !(crystal || layers) {
+        return None;
+    }
+    let what = match (crystal, layers) {
+        (true, true) => "crystallised and layered",
+        (true, false) => "crystallised",
+        _ => "layered",
+    };
+    Some(format!(
+        "warning: the packing {what} in the steady window (q6 = {q6:.3}: amorphous ~0.14-0.2, fcc \
+         0.575, ordered above {Q6_ORDERED}; layering = {layering:.3}, ordered above {:.2}): its \
+         rheology is that of an ordered packing, not of a dense amorphous flow; polydispersity \
+         (particles.polydispersity >= 0.1) or friction keeps it amorphous",
+        layering_ordered(particles)
+    ))
 }
 
 #[cfg(test)]
@@ -320,6 +359,15 @@ mod tests {
         let y: Vec<f64> = (0..pos.len()).map(|_| (rng.random::<f64>() - 0.5) * b.ly).collect();
         let s = layering(y.iter().copied(), b.ly, 0.6, 1.5);
         assert!(s < 4.0 / (pos.len() as f64).sqrt(), "{s}");
+    }
+
+    #[test]
+    fn verdict() {
+        assert_eq!(ordered(0.15, 0.05, 1000), None);
+        assert!(ordered(0.4, 0.05, 1000).unwrap().contains("crystallised in"));
+        assert!(ordered(0.15, 0.6, 1000).unwrap().contains("layered in"));
+        // 100 grains: layering up to 0.5 is noise.
+        assert_eq!(ordered(0.15, 0.4, 100), None);
     }
 
     #[test]

@@ -668,6 +668,16 @@ fn drive(
             d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
         ));
     }
+    let mean_of = |k: &str| summary[k]["mean"].as_f64().unwrap_or(f64::NAN);
+    let verdict = crate::observe::structure::ordered(
+        mean_of("q6"),
+        mean_of("layering"),
+        sim.particles.len(),
+    );
+    if let Some(w) = &verdict {
+        monitor.message(w);
+    }
+    summary.insert("ordered".into(), json!(verdict.is_some()));
     if let Some(o) = &state.observers {
         let files = o
             .write(out, averaged_from, config)
