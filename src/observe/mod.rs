@@ -18,4 +18,4 @@ pub mod velocity;
 
 pub use observers::Observers;
 pub use stress::{kinetic_tensor, Tensor};
-pub use timeseries::{column, Row, Sampler, COLUMNS};
+pub use timeseries::{col, column, Row, Sample, Sampler, COLUMNS};

@@ -11,7 +11,7 @@
 
 use super::blocking::{mean_and_error, Estimate};
 use super::steady::{mser_truncation, BATCH, STEADY_COLUMNS};
-use super::timeseries::{column, Row, CLOCK_COLUMNS, COLUMNS};
+use super::timeseries::{col, column, Row, CLOCK_COLUMNS, COLUMNS};
 use crate::config::{Config, Transient};
 use serde_json::{json, Map, Value};
 
@@ -29,7 +29,7 @@ pub struct Window {
 
 /// Where the steady state starts in `rows`.
 pub fn steady_window(rows: &[Row], config: &Config) -> Window {
-    let strain = column("strain");
+    let strain = col::strain;
     let to_strain = rows.last().map_or(0.0, |r| r[strain]);
     let mut at_limit = false;
     let (first_row, method) = match config.output.transient {
@@ -229,7 +229,7 @@ impl Precision {
     pub fn of(rows: &[Row], config: &Config) -> Self {
         let window = steady_window(rows, config);
         let kept = kept(rows, &window);
-        let e = Estimate::of(&finite_column(kept, column("mu")));
+        let e = Estimate::of(&finite_column(kept, col::mu));
         Precision {
             mu_stderr: e.stderr,
             mu_error_judged: e.judged(),
@@ -283,7 +283,7 @@ fn finite(x: f64) -> Value {
 /// the relative residual `1 - (<P_coll> + <P_slide>) / <shear_power>` and
 /// its error (block averaging of the per-row difference).
 pub fn power_balance(kept: &[Row]) -> Value {
-    let (w, c, s) = (column("shear_power"), column("P_coll"), column("P_slide"));
+    let (w, c, s) = (col::shear_power, col::P_coll, col::P_slide);
     let work: Vec<f64> = kept.iter().map(|r| r[w]).collect();
     let (mean_work, _) = mean_and_error(&work);
     let residual: Vec<f64> = kept
@@ -309,7 +309,7 @@ mod tests {
             .map(|k| {
                 let mut r: Row = vec![1.0; COLUMNS.len()];
                 let jitter = ((k * 7919) % 101) as f64 / 101.0 - 0.5;
-                r[column("mu")] = f(k) + 0.01 * jitter;
+                r[col::mu] = f(k) + 0.01 * jitter;
                 r
             })
             .collect()

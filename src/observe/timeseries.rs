@@ -35,55 +35,92 @@ use crate::observe::velocity::{fluctuations_by_id, mean_square};
 use crate::particles::shape::volume_equivalent_diameter;
 use crate::sim::Simulation;
 
-pub const COLUMNS: &[&str] = &[
-    "step",
-    "time",
-    "strain",
-    "Ly",
-    "phi",
-    "z",
-    "p_yy",
-    "mu",
-    "N1_over_p",
-    "N2_over_p",
-    "I",
-    "I_meas",
-    "I_v_meas",
-    "kinetic_energy",
-    "rotational_energy",
-    "P_coll",
-    "P_slide",
-    "sliding_fraction",
-    "sigma_xx",
-    "sigma_yy",
-    "sigma_zz",
-    "sigma_xy",
-    "sigma_yx",
-    "shear_power",
-    "collisional_fraction",
-    "mu_coll",
-    "mu_slide",
-    "power_residual",
-    "S",
-    "theta",
-    "theta_arg",
-    "var_2theta",
-    "var_2phi",
-    "z_no_rattlers",
-    "rattler_fraction",
-    "belt_contact_fraction",
-    "mobilisation",
-    "v2",
-    "v2_x",
-    "v2_y",
-    "v2_z",
-    "eps_loc_mean",
-    "eps_loc_std",
-    "omega_loc_mean",
-    "omega_loc_std",
-    "q6",
-    "layering",
-];
+/// Declares the time-series columns once: the [`Sample`] struct (one field
+/// per column, in column order), [`COLUMNS`] (their names) and [`col`]
+/// (their indices in a [`Row`]), so a row is built by name and a column
+/// is looked up by a name the compiler checks.
+macro_rules! columns {
+    ($($field:ident),* $(,)?) => {
+        /// One row of the time series with its columns by name.
+        #[allow(non_snake_case)]
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct Sample {
+            $(pub $field: f64,)*
+        }
+
+        /// The column names, in order (the header of `timeseries.csv`).
+        pub const COLUMNS: &[&str] = &[$(stringify!($field)),*];
+
+        /// The index of each column in a [`Row`] (`row[col::mu]`).
+        #[allow(non_upper_case_globals)]
+        pub mod col {
+            columns!(@index 0usize; $($field),*);
+        }
+
+        impl Sample {
+            /// The row, in column order.
+            pub fn to_row(&self) -> Row {
+                vec![$(self.$field),*]
+            }
+        }
+    };
+    (@index $n:expr; $first:ident $(, $rest:ident)*) => {
+        pub const $first: usize = $n;
+        columns!(@index $n + 1usize; $($rest),*);
+    };
+    (@index $n:expr;) => {};
+}
+
+columns!(
+    step,
+    time,
+    strain,
+    Ly,
+    phi,
+    z,
+    p_yy,
+    mu,
+    N1_over_p,
+    N2_over_p,
+    I,
+    I_meas,
+    I_v_meas,
+    kinetic_energy,
+    rotational_energy,
+    P_coll,
+    P_slide,
+    sliding_fraction,
+    sigma_xx,
+    sigma_yy,
+    sigma_zz,
+    sigma_xy,
+    sigma_yx,
+    shear_power,
+    collisional_fraction,
+    mu_coll,
+    mu_slide,
+    power_residual,
+    S,
+    theta,
+    theta_arg,
+    var_2theta,
+    var_2phi,
+    z_no_rattlers,
+    rattler_fraction,
+    belt_contact_fraction,
+    mobilisation,
+    v2,
+    v2_x,
+    v2_y,
+    v2_z,
+    eps_loc_mean,
+    eps_loc_std,
+    omega_loc_mean,
+    omega_loc_std,
+    q6,
+    layering,
+);
+
 
 /// Columns that describe where a row is, not what was measured.
 pub const CLOCK_COLUMNS: &[&str] = &["step", "time", "strain"];
@@ -153,56 +190,56 @@ impl Sampler {
         };
         let ratio = |a: f64, b: f64| if b != 0.0 { a / b } else { f64::NAN };
         let (q6, layering) = structure(sim, pc.diameter);
-        let row = vec![
-            sim.step as f64,
-            sim.time,
-            sim.strain,
-            sim.domain.ly,
-            sim.volume_fraction(),
-            2.0 * self.contacts as f64 / (n * k),
-            p,
-            s[0][1] / p,
-            (s[0][0] - s[1][1]) / p,
-            (s[1][1] - s[2][2]) / p,
-            config.shear.inertial_number,
-            i_of(pc.diameter),
-            i_of(volume_equivalent_diameter(pc.diameter, pc.aspect_ratio)),
-            sim.kinetic_energy(),
-            sim.rotational_energy,
-            p_coll,
-            p_slide,
-            ratio(self.sliding as f64, self.contacts as f64).max(0.0),
-            s[0][0],
-            s[1][1],
-            s[2][2],
-            s[0][1],
-            s[1][0],
-            shear_power,
-            ratio(p_coll, p_coll + p_slide),
-            s[0][1] / p * ratio(p_coll, shear_power),
-            s[0][1] / p * ratio(p_slide, shear_power),
-            1.0 - ratio(p_coll + p_slide, shear_power),
-            o.s,
-            o.theta_director,
-            o.theta_arg,
-            o.var_2theta,
-            o.var_2phi,
-            c.z_no_rattlers,
-            c.rattler_fraction,
-            c.belt_fraction,
-            c.mobilisation,
-            (v2[0] + v2[1] + v2[2]) / v_scale,
-            v2[0] / v_scale,
-            v2[1] / v_scale,
-            v2[2] / v_scale,
-            eps_mean,
-            eps_std,
-            omega_mean,
-            omega_std,
-            q6,
-            layering,
-        ];
-        debug_assert_eq!(row.len(), COLUMNS.len());
+        let row = Sample {
+            step: sim.step as f64,
+            time: sim.time,
+            strain: sim.strain,
+            Ly: sim.domain.ly,
+            phi: sim.volume_fraction(),
+            z: 2.0 * self.contacts as f64 / (n * k),
+            p_yy: p,
+            mu: s[0][1] / p,
+            N1_over_p: (s[0][0] - s[1][1]) / p,
+            N2_over_p: (s[1][1] - s[2][2]) / p,
+            I: config.shear.inertial_number,
+            I_meas: i_of(pc.diameter),
+            I_v_meas: i_of(volume_equivalent_diameter(pc.diameter, pc.aspect_ratio)),
+            kinetic_energy: sim.kinetic_energy(),
+            rotational_energy: sim.rotational_energy,
+            P_coll: p_coll,
+            P_slide: p_slide,
+            sliding_fraction: ratio(self.sliding as f64, self.contacts as f64).max(0.0),
+            sigma_xx: s[0][0],
+            sigma_yy: s[1][1],
+            sigma_zz: s[2][2],
+            sigma_xy: s[0][1],
+            sigma_yx: s[1][0],
+            shear_power: shear_power,
+            collisional_fraction: ratio(p_coll, p_coll + p_slide),
+            mu_coll: s[0][1] / p * ratio(p_coll, shear_power),
+            mu_slide: s[0][1] / p * ratio(p_slide, shear_power),
+            power_residual: 1.0 - ratio(p_coll + p_slide, shear_power),
+            S: o.s,
+            theta: o.theta_director,
+            theta_arg: o.theta_arg,
+            var_2theta: o.var_2theta,
+            var_2phi: o.var_2phi,
+            z_no_rattlers: c.z_no_rattlers,
+            rattler_fraction: c.rattler_fraction,
+            belt_contact_fraction: c.belt_fraction,
+            mobilisation: c.mobilisation,
+            v2: (v2[0] + v2[1] + v2[2]) / v_scale,
+            v2_x: v2[0] / v_scale,
+            v2_y: v2[1] / v_scale,
+            v2_z: v2[2] / v_scale,
+            eps_loc_mean: eps_mean,
+            eps_loc_std: eps_std,
+            omega_loc_mean: omega_mean,
+            omega_loc_std: omega_std,
+            q6: q6,
+            layering: layering,
+        }
+        .to_row();
         *self = Sampler::default();
         row
     }

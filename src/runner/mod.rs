@@ -21,7 +21,7 @@ use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
 use crate::io::gsd::GsdWriter;
 use crate::io::{trajectory, write_atomic};
-use crate::observe::{column, summary, Observers, Row, Sampler, COLUMNS};
+use crate::observe::{col, summary, Observers, Row, Sampler, COLUMNS};
 use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
 use serde_json::json;
@@ -609,8 +609,8 @@ fn drive(
                         strain: state.sim.strain,
                         target_strain: state.sim.strain
                             + schedule.end.saturating_sub(s) as f64 * strain_per_step,
-                        mu: row[column("mu")],
-                        p_yy: row[column("p_yy")],
+                        mu: row[col::mu],
+                        p_yy: row[col::p_yy],
                         particle_steps_per_second: n * (s - started.1) as f64 / elapsed.max(1e-9),
                         elapsed,
                         session_start_strain: started.2,

@@ -13,7 +13,7 @@
 use super::{Check, Options};
 use crate::config::{overrides, Config};
 use crate::observe::blocking::mean_and_error;
-use crate::observe::column;
+use crate::observe::col;
 use crate::runner;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -104,13 +104,13 @@ pub fn reference(text: &str) -> Result<Vec<(Case, Estimates)>, String> {
 
 /// rodflow's estimates of a finished case from its time-series rows.
 pub fn estimates(rows: &[Vec<f64>], case: &Case, pressure: f64) -> Estimates {
-    let strain = column("strain");
+    let strain = col::strain;
     let kept: Vec<&Vec<f64>> = rows.iter().filter(|r| r[strain] >= case.from).collect();
     let series = |f: &dyn Fn(&Vec<f64>) -> f64| -> (f64, f64) {
         let x: Vec<f64> = kept.iter().map(|r| f(r)).collect();
         mean_and_error(&x)
     };
-    let (mu, p, phi, z) = (column("mu"), column("p_yy"), column("phi"), column("z"));
+    let (mu, p, phi, z) = (col::mu, col::p_yy, col::phi, col::z);
     BTreeMap::from([
         ("mu".to_string(), series(&|r| r[mu])),
         ("p_yy_over_p".to_string(), series(&|r| r[p] / pressure)),
