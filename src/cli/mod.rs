@@ -7,6 +7,7 @@ pub mod sweep;
 use crate::config::{overrides, template, Config};
 use crate::error::RunError;
 use crate::io::{checkpoint, trajectory};
+use crate::observe::summary_json::Stopped;
 use crate::runner::{self, state::RunState, Options, Outcome};
 use clap::{Parser, Subcommand};
 use miette::{miette, IntoDiagnostic};
@@ -558,8 +559,8 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
     };
     if !quiet {
         let s = &outcome.summary;
-        let get = |k: &str| s[k]["mean"].as_f64().unwrap_or(f64::NAN);
-        let err = |k: &str| s[k]["stderr"].as_f64().unwrap_or(f64::NAN);
+        let get = |k: &str| s.column(k).mean.get();
+        let err = |k: &str| s.column(k).stderr.get();
         let p = outcome.simulation.barostat.target;
         // `+- ?` where the window was too short for an error bar.
         let pm = |mean: f64, e: f64, digits: usize| {
@@ -569,9 +570,7 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
                 format!("{mean:.digits$} +- ? (too few rows for an error bar)")
             }
         };
-        let from = s["run"]["averaged_from_strain"]
-            .as_f64()
-            .unwrap_or(f64::NAN);
+        let from = s.run.averaged_from_strain.get();
         eprintln!(
             "steady state (strain >= {from:.2}): mu = {}, p_yy/p_y = {}, phi = {}, z = {}",
             pm(get("mu"), err("mu"), 4),
@@ -579,19 +578,19 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
             pm(get("phi"), err("phi"), 4),
             pm(get("z"), err("z"), 3),
         );
-        let stopped = &s["run"]["stopped"];
-        let strain = s["run"]["strain"].as_f64().unwrap_or(f64::NAN);
-        match stopped["reason"].as_str() {
-            Some("target_stderr") => eprintln!(
+        let strain = s.run.strain;
+        let json = |x: f64| serde_json::json!(x);
+        match &s.run.stopped {
+            Some(Stopped::TargetStderr(e)) => eprintln!(
                 "stopped at strain {strain:.2}: the standard error of mu reached run.target_stderr = {}",
-                stopped["target_stderr"]
+                json(e.target_stderr)
             ),
-            Some("max_strain") => eprintln!(
+            Some(Stopped::MaxStrain(e)) => eprintln!(
                 "warning: stopped at run.max_strain = {strain:.2} before the standard error of mu \
                  ({}) reached run.target_stderr = {}{}",
-                stopped["mu_stderr"],
-                stopped["target_stderr"],
-                if stopped["mu_drifts"] == true {
+                json(e.mu_stderr.get()),
+                json(e.target_stderr),
+                if e.mu_drifts {
                     " (mu drifts within the window)"
                 } else {
                     ""
@@ -599,13 +598,13 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
             ),
             _ => {}
         }
-        if s["steady_window"]["cut_at_half_the_run"] == true {
+        if s.steady_window.cut_at_half_the_run {
             eprintln!(
                 "warning: the start-up transient may be longer than half the run (MSER cut at its \
                  limit): extend it with `rodflow resume DIR --set run.strain=...`"
             );
         }
-        let rate = s["particle_steps_per_second"].as_f64().unwrap_or(0.0);
+        let rate = s.particle_steps_per_second.finite().unwrap_or(0.0);
         if rate > 0.0 {
             eprintln!(
                 "{rate:.3e} particle-steps per second; outputs in {}",

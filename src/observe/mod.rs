@@ -12,10 +12,12 @@ pub mod steady;
 pub mod stress;
 pub mod structure;
 pub mod summary;
+pub mod summary_json;
 pub mod surface;
 pub mod timeseries;
 pub mod velocity;
 
 pub use observers::Observers;
 pub use stress::{kinetic_tensor, Tensor};
+pub use summary_json::Summary;
 pub use timeseries::{col, column, Row, Sample, Sampler, COLUMNS};

@@ -13,7 +13,9 @@ use super::blocking::{mean_and_error, Estimate};
 use super::steady::{mser_truncation, BATCH, STEADY_COLUMNS};
 use super::timeseries::{col, column, Row, CLOCK_COLUMNS, COLUMNS};
 use crate::config::{Config, Transient};
-use serde_json::{json, Map, Value};
+use super::summary_json::{
+    ColumnSummary, DriftRecord, MuPrecision, PowerBalance, SteadyWindow, Stopped, Summary,
+};
 
 /// The steady window: first row, its strain, and how it was found.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,11 +98,12 @@ pub fn kept<'a>(rows: &'a [Row], window: &Window) -> &'a [Row] {
     &rows[window.first_row.min(rows.len())..]
 }
 
-/// `{column: {"mean", "stderr", "n_eff"}}` over the window's rows, and
-/// `"steady_window"` with the window's `drifts` ([`drift`]).
-pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Map<String, Value> {
+/// The statistics of every column over the window's rows, the power
+/// balance and the window with its `drifts` ([`drift`]): a [`Summary`]
+/// whose run record the runner fills in.
+pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Summary {
     let kept = kept(rows, window);
-    let mut out = Map::new();
+    let mut out = Summary::default();
     for (k, name) in COLUMNS.iter().enumerate() {
         if CLOCK_COLUMNS.contains(name) {
             continue;
@@ -118,43 +121,37 @@ pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Map<String, 
         } else {
             x.len() as f64
         };
-        out.insert(
+        out.columns.insert(
             name.to_string(),
-            json!({
-                "mean": finite(mean),
-                "stderr": finite(err),
-                "n_eff": finite(n_eff),
-                "stderr_blocking": finite(e.blocking),
-                "stderr_autocorrelation": finite(e.autocorrelation),
-                "tau_rows": finite(e.tau),
-            }),
+            ColumnSummary {
+                mean: mean.into(),
+                stderr: err.into(),
+                n_eff: n_eff.into(),
+                stderr_blocking: e.blocking.into(),
+                stderr_autocorrelation: e.autocorrelation.into(),
+                tau_rows: e.tau.into(),
+            },
         );
     }
-    out.insert("power_balance".into(), power_balance(kept));
-    let drifts: Vec<Value> = drifts
-        .iter()
-        .map(|d| {
-            json!({
-                "column": d.column,
-                "first_half": finite(d.first.0),
-                "first_half_stderr": finite(d.first.1),
-                "second_half": finite(d.second.0),
-                "second_half_stderr": finite(d.second.1),
-                "sigmas": finite(d.sigmas),
+    out.power_balance = power_balance(kept);
+    out.steady_window = SteadyWindow {
+        from_strain: window.from_strain.into(),
+        to_strain: window.to_strain.into(),
+        rows: kept.len(),
+        method: window.method.to_string(),
+        cut_at_half_the_run: window.at_limit,
+        drift: drifts
+            .iter()
+            .map(|d| DriftRecord {
+                column: d.column.to_string(),
+                first_half: d.first.0.into(),
+                first_half_stderr: d.first.1.into(),
+                second_half: d.second.0.into(),
+                second_half_stderr: d.second.1.into(),
+                sigmas: d.sigmas.into(),
             })
-        })
-        .collect();
-    out.insert(
-        "steady_window".into(),
-        json!({
-            "from_strain": window.from_strain,
-            "to_strain": window.to_strain,
-            "rows": kept.len(),
-            "method": window.method,
-            "cut_at_half_the_run": window.at_limit,
-            "drift": drifts,
-        }),
-    );
+            .collect(),
+    };
     out
 }
 
@@ -253,36 +250,34 @@ impl Precision {
 /// Why a finished run stopped, for `summary.json`: `"strain"` (it ran to
 /// `run.strain`), `"target_stderr"` (mu's error bar reached
 /// `run.target_stderr`) or `"max_strain"` (it did not, by `run.max_strain`).
-pub fn stop_reason(rows: &[Row], config: &Config) -> Value {
+pub fn stop_reason(rows: &[Row], config: &Config) -> Stopped {
     let target = config.run.target_stderr;
     if target <= 0.0 {
-        return json!({ "reason": "strain", "strain": config.run.strain });
+        return Stopped::Strain {
+            strain: config.run.strain,
+        };
     }
     let p = Precision::of(rows, config);
-    json!({
-        "reason": if p.meets(target) { "target_stderr" } else { "max_strain" },
-        "target_stderr": target,
-        "mu_stderr": finite(p.mu_stderr),
-        "mu_drifts": p.mu_drifts,
-        "mu_error_judged": p.mu_error_judged,
-        "window_cut_at_limit": p.at_limit,
-        "min_strain": config.run.strain,
-        "max_strain": config.run.max_strain,
-    })
-}
-
-fn finite(x: f64) -> Value {
-    if x.is_finite() {
-        json!(x)
+    let record = MuPrecision {
+        target_stderr: target,
+        mu_stderr: p.mu_stderr.into(),
+        mu_drifts: p.mu_drifts,
+        mu_error_judged: p.mu_error_judged,
+        window_cut_at_limit: p.at_limit,
+        min_strain: config.run.strain,
+        max_strain: config.run.max_strain,
+    };
+    if p.meets(target) {
+        Stopped::TargetStderr(record)
     } else {
-        Value::Null
+        Stopped::MaxStrain(record)
     }
 }
 
 /// `sigma_xy gamma_dot V = P_coll + P_slide` over the window: the means,
 /// the relative residual `1 - (<P_coll> + <P_slide>) / <shear_power>` and
 /// its error (block averaging of the per-row difference).
-pub fn power_balance(kept: &[Row]) -> Value {
+pub fn power_balance(kept: &[Row]) -> PowerBalance {
     let (w, c, s) = (col::shear_power, col::P_coll, col::P_slide);
     let work: Vec<f64> = kept.iter().map(|r| r[w]).collect();
     let (mean_work, _) = mean_and_error(&work);
@@ -291,12 +286,12 @@ pub fn power_balance(kept: &[Row]) -> Value {
         .map(|r| (r[w] - r[c] - r[s]) / mean_work)
         .collect();
     let (res, err) = mean_and_error(&residual);
-    json!({
-        "shear_power": finite(mean_work),
-        "dissipation": finite(mean_work * (1.0 - res)),
-        "residual": finite(res),
-        "residual_stderr": finite(err),
-    })
+    PowerBalance {
+        shear_power: mean_work.into(),
+        dissipation: (mean_work * (1.0 - res)).into(),
+        residual: res.into(),
+        residual_stderr: err.into(),
+    }
 }
 
 #[cfg(test)]

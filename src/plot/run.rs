@@ -20,23 +20,22 @@ use std::path::Path;
 /// The steady window and means of `summary.json` (what the figures need).
 struct Summary {
     window: Option<(f64, f64)>,
-    value: serde_json::Value,
+    value: Option<crate::observe::Summary>,
 }
 
 impl Summary {
     fn read(dir: &Path) -> Self {
-        let value: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or(serde_json::Value::Null);
-        let w = &value["steady_window"];
-        let window = w["from_strain"].as_f64().zip(w["to_strain"].as_f64());
+        let value = crate::observe::Summary::read(dir);
+        let window = value.as_ref().and_then(|s| {
+            let w = &s.steady_window;
+            w.from_strain.finite().zip(w.to_strain.finite())
+        });
         Summary { window, value }
     }
 
     fn mean(&self, q: &str) -> Option<(f64, f64)> {
-        let m = self.value[q]["mean"].as_f64()?;
-        Some((m, self.value[q]["stderr"].as_f64().unwrap_or(f64::NAN)))
+        let c = self.value.as_ref()?.columns.get(q)?;
+        Some((c.mean.finite()?, c.stderr.get()))
     }
 }
 

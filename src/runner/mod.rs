@@ -21,10 +21,10 @@ use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
 use crate::io::gsd::GsdWriter;
 use crate::io::{trajectory, write_atomic};
-use crate::observe::{col, summary, Observers, Row, Sampler, COLUMNS};
+use crate::observe::summary_json::{RunRecord, Session};
+use crate::observe::{col, summary, Observers, Row, Sampler, Summary, COLUMNS};
 use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
-use serde_json::json;
 use state::{Phase, RunState, Schedule};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -86,7 +86,7 @@ pub struct Options {
 #[derive(Clone, Debug)]
 pub struct Outcome {
     pub rows: Vec<Row>,
-    pub summary: serde_json::Value,
+    pub summary: Summary,
     pub simulation: Simulation,
 }
 
@@ -668,16 +668,15 @@ fn drive(
             d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
         ));
     }
-    let mean_of = |k: &str| summary[k]["mean"].as_f64().unwrap_or(f64::NAN);
     let verdict = crate::observe::structure::ordered(
-        mean_of("q6"),
-        mean_of("layering"),
+        summary.column("q6").mean.get(),
+        summary.column("layering").mean.get(),
         sim.particles.len(),
     );
     if let Some(w) = &verdict {
         monitor.message(w);
     }
-    summary.insert("ordered".into(), json!(verdict.is_some()));
+    summary.ordered = verdict.is_some();
     if let Some(o) = &state.observers {
         let files = o
             .write(out, averaged_from, config)
@@ -685,7 +684,7 @@ fn drive(
                 "writing the observables in {}",
                 out.display()
             )))?;
-        summary.insert("distributions".into(), files);
+        summary.distributions = Some(files);
     }
     let (shear_wall_s, shear_steps) = shear_wall
         .map(|(t, s0, _)| (t.elapsed().as_secs_f64(), sim.step - s0))
@@ -699,52 +698,40 @@ fn drive(
         volume_fraction: f64::NAN,
     });
     let d = config.derived();
-    summary.insert(
-        "run".into(),
-        json!({
-            "particles": sim.particles.len(),
-            "steps": sim.step,
-            "strain": sim.strain,
-            "averaged_from_strain": averaged_from,
-            "shear_rate": d.shear_rate,
-            "dt": sim.dt,
-            "threads": threads,
-            "preparation_steps": compression.steps,
-            "preparation_converged": compression.converged,
-            "neighbour_builds": sim.neighbours.builds,
-            "lost_contacts": sim.neighbours.lost_contacts,
-            "config_hash": format!("{:016x}", config.hash()),
-            "stopped": summary::stop_reason(&state.rows, config),
-            "this_session": {
-                "started_at_shear_step": segment_start.0,
-                "started_at_total_step": segment_start.1,
-                "shear_steps": shear_steps,
-                "shear_wall_time_s": shear_wall_s,
-                "wall_time_s": wall.elapsed().as_secs_f64(),
-                "stage_seconds": sim.timers,
-            },
-        }),
-    );
-    summary.insert("particle_steps_per_second".into(), json!(rate));
-    let summary_path = out.join("summary.json");
+    summary.run = RunRecord {
+        particles: sim.particles.len(),
+        steps: sim.step,
+        strain: sim.strain,
+        averaged_from_strain: averaged_from.into(),
+        shear_rate: d.shear_rate,
+        dt: sim.dt,
+        threads,
+        preparation_steps: compression.steps,
+        preparation_converged: compression.converged,
+        neighbour_builds: sim.neighbours.builds,
+        lost_contacts: sim.neighbours.lost_contacts,
+        config_hash: format!("{:016x}", config.hash()),
+        stopped: Some(summary::stop_reason(&state.rows, config)),
+        this_session: Session {
+            started_at_shear_step: segment_start.0,
+            started_at_total_step: segment_start.1,
+            shear_steps,
+            shear_wall_time_s: shear_wall_s,
+            wall_time_s: wall.elapsed().as_secs_f64(),
+            stage_seconds: sim.timers,
+        },
+    };
+    summary.particle_steps_per_second = rate.into();
     if shear_steps == 0 {
         // Nothing was sheared in this session (a finished run resumed):
         // keep the timing of the session that did the work.
-        let old: Option<serde_json::Value> = std::fs::read_to_string(&summary_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
-        if let Some(old) = old {
-            summary.insert(
-                "particle_steps_per_second".into(),
-                old["particle_steps_per_second"].clone(),
-            );
-            summary["run"]["this_session"] = old["run"]["this_session"].clone();
+        if let Some(old) = Summary::read(out) {
+            summary.particle_steps_per_second = old.particle_steps_per_second;
+            summary.run.this_session = old.run.this_session;
         }
     }
-    let summary = serde_json::Value::Object(summary);
-    let mut text = serde_json::to_string_pretty(&summary).expect("json");
-    text.push('\n');
-    write_atomic(&summary_path, text.as_bytes())
+    let summary_path = out.join("summary.json");
+    write_atomic(&summary_path, summary.to_json().as_bytes())
         .map_err(RunError::io(format!("writing {}", summary_path.display())))?;
     Ok(Outcome {
         rows: state.rows,

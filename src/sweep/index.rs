@@ -5,6 +5,7 @@
 use super::spec::PlannedRun;
 use super::Status;
 use crate::io::write_atomic;
+use crate::observe::summary_json::{Num, Summary};
 use crate::observe::timeseries::{CLOCK_COLUMNS, COLUMNS};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -76,33 +77,33 @@ pub fn write(
         let mut rec: Vec<String> = vec![run.name.clone(), status.as_str().into()];
         let table = toml::Table::try_from(&run.config).expect("config serialises");
         rec.extend(params.iter().map(|k| config_value(&table, k)));
-        let summary: Option<serde_json::Value> = (*status == Status::Done)
-            .then(|| std::fs::read_to_string(dir.join("runs").join(&run.name).join("summary.json")))
-            .and_then(Result::ok)
-            .and_then(|t| serde_json::from_str(&t).ok());
-        let num = |v: &serde_json::Value| v.as_f64().map(|x| x.to_string()).unwrap_or_default();
-        let null = serde_json::Value::Null;
-        let s = summary.as_ref().unwrap_or(&null);
-        for q in quantities() {
-            rec.push(num(&s[q]["mean"]));
-            rec.push(num(&s[q]["stderr"]));
+        let summary = (*status == Status::Done)
+            .then(|| Summary::read(&dir.join("runs").join(&run.name)))
+            .flatten();
+        let num = |x: Num| x.finite().map(|v| v.to_string()).unwrap_or_default();
+        match &summary {
+            Some(s) => {
+                for q in quantities() {
+                    let c = s.column(q);
+                    rec.push(num(c.mean));
+                    rec.push(num(c.stderr));
+                }
+                rec.push(num(s.steady_window.from_strain));
+                rec.push(num(s.run.strain.into()));
+                rec.push(s.steady_window.cut_at_half_the_run.to_string());
+                // The columns that drift within the steady window, `;`-separated.
+                let drift: Vec<&str> = s
+                    .steady_window
+                    .drift
+                    .iter()
+                    .map(|d| d.column.as_str())
+                    .collect();
+                rec.push(drift.join(";"));
+                rec.push(num(s.power_balance.residual));
+                rec.push(num(s.power_balance.residual_stderr));
+            }
+            None => rec.extend(std::iter::repeat_n(String::new(), 2 * quantities().count() + 6)),
         }
-        rec.push(num(&s["steady_window"]["from_strain"]));
-        rec.push(num(&s["run"]["strain"]));
-        rec.push(
-            s["steady_window"]["cut_at_half_the_run"]
-                .as_bool()
-                .map(|b| b.to_string())
-                .unwrap_or_default(),
-        );
-        // The columns that drift within the steady window, `;`-separated.
-        let drift: Vec<&str> = s["steady_window"]["drift"]
-            .as_array()
-            .map(|a| a.iter().filter_map(|d| d["column"].as_str()).collect())
-            .unwrap_or_default();
-        rec.push(drift.join(";"));
-        rec.push(num(&s["power_balance"]["residual"]));
-        rec.push(num(&s["power_balance"]["residual_stderr"]));
         rec.push(error.clone().unwrap_or_default());
         w.write_record(&rec)?;
     }

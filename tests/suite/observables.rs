@@ -96,7 +96,7 @@ fn a_short_sheared_run_writes_every_observable() {
     )
     .unwrap();
     let outcome = run(&cfg, &out, &mut Silent).unwrap();
-    let s = &outcome.summary;
+    let s = &serde_json::to_value(&outcome.summary).unwrap();
     for name in rodflow::observe::COLUMNS.iter().skip(3) {
         let v = &s[*name];
         assert!(v["mean"].is_number(), "{name}: {v}");

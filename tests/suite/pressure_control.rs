@@ -15,7 +15,7 @@ fn steady(gain: f64) -> ((f64, f64), (f64, f64)) {
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let outcome = run(&cfg, dir.path(), &mut Silent).unwrap();
-    let s = &outcome.summary;
+    let s = &serde_json::to_value(&outcome.summary).unwrap();
     let get = |k: &str| {
         (
             s[k]["mean"].as_f64().unwrap(),
