@@ -163,6 +163,48 @@ impl RateHistograms {
     }
 }
 
+impl crate::observe::observers::Observable for RateHistograms {
+    const FILE: &'static str = "local_deformation.csv";
+
+    fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
+        let g = &config.deformation;
+        g.enabled
+            .then(|| (RateHistograms::new(g.bins, g.min, g.max), g.every_strain))
+    }
+
+    fn sample(&mut self, sim: &crate::sim::Simulation, config: &crate::config::Config) {
+        self.add(&local_rates(
+            &sim.particles,
+            &sim.domain,
+            config.deformation.region_fraction,
+        ));
+    }
+
+    fn write(
+        &self,
+        dir: &std::path::Path,
+        config: &crate::config::Config,
+        window: serde_json::Value,
+    ) -> std::io::Result<serde_json::Value> {
+        crate::observe::observers::write_csv(
+            &dir.join(Self::FILE),
+            &["rate_over_gamma_dot", "p_eps", "p_omega"],
+            &self.table(),
+        )?;
+        Ok(serde_json::json!({
+            "columns": {
+                "rate_over_gamma_dot": "bin centre, in units of gamma_dot",
+                "p_eps": "pdf of the local pure shear rate (G_xy + G_yx)/2 / gamma_dot",
+                "p_omega": "pdf of the local angular velocity (G_xy - G_yx)/2 / gamma_dot",
+            },
+            "region_fraction": config.deformation.region_fraction,
+            "regions_sampled": self.eps.iter().sum::<u64>() + self.outside[0],
+            "outside_range": self.outside,
+            "window": window,
+        }))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

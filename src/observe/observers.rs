@@ -1,11 +1,19 @@
 //! The distribution observers of the shear phase, each on its own strain
 //! schedule, and their output files.
 //!
+//! An observer is an accumulator that implements [`Observable`] (in its
+//! own file: `orientation.rs`, `velocity.rs`, `deformation.rs`,
+//! `surface.rs`) and has one line in [`registry!`] below: how it is made
+//! from the configuration (or not, when switched off), what it samples,
+//! how two blocks merge and what file it writes. [`Observers`] holds the
+//! list of those switched on; the runner calls it on every measured step
+//! and at the end.
+//!
 //! Each observer accumulates into blocks of `output.block_strain`; at the
 //! end of the run the blocks that start at or after the end of the
 //! transient are summed, so the distributions cover the same steady window
 //! as the means of `summary.json`. Off (`enabled = false`), an observer
-//! costs one comparison per step.
+//! is not in the list.
 //!
 //! Files (written at the end, atomically), described with their units and
 //! normalisation in `observables.json`:
@@ -15,16 +23,30 @@
 //! - `local_deformation.csv`: `rate_over_gamma_dot, p_eps, p_omega`;
 //! - `surface_map.csv`: one row per surface element (see `observe::surface`).
 
-use super::deformation::{local_rates, RateHistograms};
+use super::deformation::RateHistograms;
 use super::orientation::AngleHistograms;
 use super::surface::SurfaceMap;
-use super::velocity::{fluctuations_by_id, Autocorrelation, VelocityHistogram};
+use super::velocity::{Autocorrelation, VelocityHistogram};
 use crate::config::Config;
 use crate::io::write_atomic;
 use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::path::Path;
+
+/// A distribution observable of the shear phase.
+pub trait Observable: Merge {
+    /// The file it writes (and its entry in `observables.json`).
+    const FILE: &'static str;
+    /// A fresh accumulator and the strain between two samples, or `None`
+    /// when the configuration switches it off.
+    fn from_config(config: &Config) -> Option<(Self, f64)>;
+    /// Add one sample of the current state.
+    fn sample(&mut self, sim: &Simulation, config: &Config);
+    /// Write [`Self::FILE`] into `dir` and return its description for
+    /// `observables.json`; `window` says which blocks were summed.
+    fn write(&self, dir: &Path, config: &Config, window: Value) -> std::io::Result<Value>;
+}
 
 /// Sum of two accumulators of one kind.
 pub trait Merge: Clone {
@@ -117,75 +139,86 @@ impl<T: Merge> Blocked<T> {
     }
 }
 
+/// The registry: one line per observable, `Variant(Type)`, in the order
+/// they sample and write. Adding an observable is a type implementing
+/// [`Observable`] and a line here.
+macro_rules! registry {
+    ($($variant:ident($ty:ty)),* $(,)?) => {
+        /// One switched-on observer with its blocks.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        pub enum Slot {
+            $($variant(Blocked<$ty>),)*
+        }
+
+        impl Slot {
+            /// The observers the configuration switches on, in registry order.
+            fn all(config: &Config) -> Vec<Slot> {
+                let mut list = Vec::new();
+                $(
+                    if let Some((first, every)) = <$ty as Observable>::from_config(config) {
+                        list.push(Slot::$variant(Blocked::new(first, every)));
+                    }
+                )*
+                list
+            }
+
+            fn observe(&mut self, sim: &Simulation, config: &Config, block: f64) {
+                match self {
+                    $(Slot::$variant(b) => {
+                        if let Some(a) = b.due(sim.strain, block) {
+                            a.sample(sim, config);
+                        }
+                    })*
+                }
+            }
+
+            /// `(file, description)` after writing the file.
+            fn write(
+                &self,
+                dir: &Path,
+                from: f64,
+                config: &Config,
+                block: f64,
+            ) -> std::io::Result<(&'static str, Value)> {
+                match self {
+                    $(Slot::$variant(b) => {
+                        let (sum, start, n) = b.total(from);
+                        let window = json!({"from_strain": start, "blocks": n, "block_strain": block});
+                        Ok((<$ty as Observable>::FILE, sum.write(dir, config, window)?))
+                    })*
+                }
+            }
+        }
+    };
+}
+
+registry!(
+    Orientation(AngleHistograms),
+    Velocity(VelocityHistogram),
+    Autocorrelation(Autocorrelation),
+    Deformation(RateHistograms),
+    Surface(SurfaceMap),
+);
+
+/// The switched-on observers of a run (part of its checkpoints).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Observers {
     pub block_strain: f64,
-    pub orientation: Option<Blocked<AngleHistograms>>,
-    pub velocity: Option<Blocked<VelocityHistogram>>,
-    pub autocorrelation: Option<Blocked<Autocorrelation>>,
-    pub deformation: Option<Blocked<RateHistograms>>,
-    pub surface: Option<Blocked<SurfaceMap>>,
-    region_fraction: f64,
+    list: Vec<Slot>,
 }
 
 impl Observers {
     pub fn new(config: &Config) -> Self {
-        let (o, v, g, s) = (
-            &config.orientation,
-            &config.velocity,
-            &config.deformation,
-            &config.surface,
-        );
-        let lags = (v.acf_window / v.acf_interval).round() as usize + 1;
         Self {
             block_strain: config.output.block_strain,
-            orientation: o
-                .enabled
-                .then(|| Blocked::new(AngleHistograms::new(o.bins), o.every_strain)),
-            velocity: v
-                .enabled
-                .then(|| Blocked::new(VelocityHistogram::new(v.bins, v.range), v.every_strain)),
-            autocorrelation: v
-                .enabled
-                .then(|| Blocked::new(Autocorrelation::new(v.acf_interval, lags), v.acf_interval)),
-            deformation: g
-                .enabled
-                .then(|| Blocked::new(RateHistograms::new(g.bins, g.min, g.max), g.every_strain)),
-            surface: s.enabled.then(|| {
-                Blocked::new(
-                    SurfaceMap::new(s.belt_rings, s.cap_zones, s.sectors),
-                    s.every_strain,
-                )
-            }),
-            region_fraction: g.region_fraction,
+            list: Slot::all(config),
         }
     }
 
-    /// Sample whatever is due at the current strain (every shear step).
-    pub fn observe(&mut self, sim: &Simulation) {
-        let (strain, block) = (sim.strain, self.block_strain);
-        if let Some(h) = self.orientation.as_mut().and_then(|b| b.due(strain, block)) {
-            h.add(&sim.particles.axis);
-        }
-        if let Some(h) = self.velocity.as_mut().and_then(|b| b.due(strain, block)) {
-            h.add(&fluctuations_by_id(&sim.particles, &sim.domain));
-        }
-        if let Some(a) = self
-            .autocorrelation
-            .as_mut()
-            .and_then(|b| b.due(strain, block))
-        {
-            a.add(fluctuations_by_id(&sim.particles, &sim.domain));
-        }
-        if let Some(h) = self.deformation.as_mut().and_then(|b| b.due(strain, block)) {
-            h.add(&local_rates(
-                &sim.particles,
-                &sim.domain,
-                self.region_fraction,
-            ));
-        }
-        if let Some(m) = self.surface.as_mut().and_then(|b| b.due(strain, block)) {
-            m.add(sim);
+    /// Sample whatever is due at the current strain (every measured shear step).
+    pub fn observe(&mut self, sim: &Simulation, config: &Config) {
+        for slot in &mut self.list {
+            slot.observe(sim, config, self.block_strain);
         }
     }
 
@@ -193,84 +226,9 @@ impl Observers {
     /// return their description (also written as `observables.json`).
     pub fn write(&self, dir: &Path, from: f64, config: &Config) -> std::io::Result<Value> {
         let mut files = serde_json::Map::new();
-        let window = |start: f64, n: usize| json!({"from_strain": start, "blocks": n, "block_strain": self.block_strain});
-        if let Some(b) = &self.orientation {
-            let (h, start, n) = b.total(from);
-            write_csv(
-                &dir.join("orientation_histograms.csv"),
-                &["angle_deg", "p_theta", "p_phi"],
-                &h.table(),
-            )?;
-            files.insert("orientation_histograms.csv".into(), json!({
-                "columns": {
-                    "angle_deg": "bin centre, degrees in [-90, 90)",
-                    "p_theta": "pdf of the in-plane angle theta = atan2(e_y, e_x) mod pi, per radian",
-                    "p_phi": "pdf of the out-of-plane angle phi = atan2(e_z, e_x) mod pi, per radian",
-                },
-                "samples": h.theta.iter().sum::<u64>(),
-                "window": window(start, n),
-            }));
-        }
-        if let Some(b) = &self.velocity {
-            let (h, start, n) = b.total(from);
-            write_csv(
-                &dir.join("velocity_distribution.csv"),
-                &["v_over_rms", "p_x", "p_y", "p_z"],
-                &h.table(),
-            )?;
-            files.insert("velocity_distribution.csv".into(), json!({
-                "columns": {
-                    "v_over_rms": "bin centre of v*_a / rms(v*_a), the rms of the same sample",
-                    "p_x": "pdf of the x (flow) component", "p_y": "pdf of the y (gradient) component", "p_z": "pdf of the z (vorticity) component",
-                },
-                "outside_range": h.outside,
-                "window": window(start, n),
-            }));
-        }
-        if let Some(b) = &self.autocorrelation {
-            let (a, start, n) = b.total(from);
-            write_csv(
-                &dir.join("velocity_autocorrelation.csv"),
-                &["strain_lag", "C", "C_x", "C_y", "C_z"],
-                &a.table(),
-            )?;
-            files.insert("velocity_autocorrelation.csv".into(), json!({
-                "columns": {
-                    "strain_lag": "lag gamma_dot tau",
-                    "C": "<v*(t).v*(t+tau)> / <v*(t).v*(t)> over particles and time origins",
-                    "C_x": "the same for the x component", "C_y": "y component", "C_z": "z component",
-                },
-                "window": window(start, n),
-            }));
-        }
-        if let Some(b) = &self.deformation {
-            let (h, start, n) = b.total(from);
-            write_csv(
-                &dir.join("local_deformation.csv"),
-                &["rate_over_gamma_dot", "p_eps", "p_omega"],
-                &h.table(),
-            )?;
-            files.insert(
-                "local_deformation.csv".into(),
-                json!({
-                    "columns": {
-                        "rate_over_gamma_dot": "bin centre, in units of gamma_dot",
-                        "p_eps": "pdf of the local pure shear rate (G_xy + G_yx)/2 / gamma_dot",
-                        "p_omega": "pdf of the local angular velocity (G_xy - G_yx)/2 / gamma_dot",
-                    },
-                    "region_fraction": self.region_fraction,
-                    "regions_sampled": h.eps.iter().sum::<u64>() + h.outside[0],
-                    "outside_range": h.outside,
-                    "window": window(start, n),
-                }),
-            );
-        }
-        if let Some(b) = &self.surface {
-            let (m, start, n) = b.total(from);
-            files.insert(
-                "surface_map.csv".into(),
-                write_surface(dir, &m, config, window(start, n))?,
-            );
+        for slot in &self.list {
+            let (file, description) = slot.write(dir, from, config, self.block_strain)?;
+            files.insert(file.into(), description);
         }
         let description = Value::Object(files);
         let mut text = serde_json::to_string_pretty(&description).expect("json");
@@ -280,111 +238,8 @@ impl Observers {
     }
 }
 
-fn write_surface(
-    dir: &Path,
-    m: &SurfaceMap,
-    config: &Config,
-    window: Value,
-) -> std::io::Result<Value> {
-    let pc = &config.particles;
-    let (r, h) = (
-        0.5 * pc.diameter,
-        0.5 * pc.diameter * (pc.aspect_ratio - 1.0),
-    );
-    let area = std::f64::consts::TAU * r * 2.0 * h + 4.0 * std::f64::consts::PI * r * r;
-    let grains = m.grain_samples.max(1.0);
-    let n = pc.count as f64;
-    let p_y = config.shear.pressure;
-    let shear_power = m.shear_power / m.samples.max(1) as f64;
-    let mut rows = Vec::new();
-    let mut text_rows = Vec::new();
-    for e in 0..m.force.len() {
-        let (part, band, sector, range, az, a_k) = m.geometry(e, r, h);
-        let f = m.force[e] / grains;
-        let power = m.power[e] / grains;
-        // Elements of zero area (the belt of a sphere) get 0.
-        let (force_norm, power_norm) = if a_k > 0.0 {
-            (
-                f.length() / (a_k * p_y),
-                n * power * area / (shear_power * a_k),
-            )
-        } else {
-            (0.0, 0.0)
-        };
-        rows.push((part, band, sector));
-        text_rows.push(vec![
-            e as f64,
-            band as f64,
-            sector as f64,
-            range[0],
-            range[1],
-            az[0],
-            az[1],
-            a_k,
-            m.hits[e] as f64 / grains,
-            f.x,
-            f.y,
-            f.z,
-            force_norm,
-            power_norm,
-        ]);
-    }
-    let header = [
-        "element",
-        "part",
-        "band",
-        "sector",
-        "range_min",
-        "range_max",
-        "azimuth_min_deg",
-        "azimuth_max_deg",
-        "area",
-        "contacts_per_grain",
-        "force_x",
-        "force_y",
-        "force_z",
-        "force_norm",
-        "power_norm",
-    ];
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(header).expect("in memory");
-    for ((part, _, _), v) in rows.iter().zip(&text_rows) {
-        let mut rec: Vec<String> = vec![format!("{}", v[0] as usize), part.name().to_string()];
-        rec.extend(v[1..3].iter().map(|x| format!("{}", *x as usize)));
-        rec.extend(v[3..].iter().map(|x| x.to_string()));
-        w.write_record(&rec).expect("in memory");
-    }
-    write_atomic(
-        &dir.join("surface_map.csv"),
-        &w.into_inner().expect("in memory"),
-    )?;
-    Ok(json!({
-        "columns": {
-            "element": "element index",
-            "part": "belt, top_cap (+z end of the body axis) or bottom_cap",
-            "band": "belt: ring from the bottom; caps: zone from the tip",
-            "sector": "azimuth sector around the body axis",
-            "range_min": "belt: axial coordinate (d); caps: polar angle from the tip (degrees)",
-            "range_max": "upper end of the same",
-            "azimuth_min_deg": "azimuth of the body frame, degrees",
-            "azimuth_max_deg": "upper end of the same",
-            "area": "element area A_k of a grain of the mean size (d^2)",
-            "contacts_per_grain": "contacts on the element per grain and sample",
-            "force_x": "body-frame x of <F_k>, the mean force on the element per grain and sample (k d)",
-            "force_y": "body-frame y of <F_k>",
-            "force_z": "body-frame z (along the axis) of <F_k>",
-            "force_norm": "|<F_k>| / (A_k p_y) (the paper's Fig. 8, first columns)",
-            "power_norm": "N <P_k> A / (sigma_xy gamma_dot V A_k) (Fig. 8, second columns; averages to 1 over the surface)",
-        },
-        "samples": m.samples,
-        "grain_area": area,
-        "p_y": p_y,
-        "mean_shear_power": shear_power,
-        "window": window,
-    }))
-}
-
-fn write_csv<const K: usize>(
+/// A CSV file of rows of numbers, written atomically.
+pub(crate) fn write_csv<const K: usize>(
     path: &Path,
     header: &[&str],
     rows: &[[f64; K]],

@@ -142,6 +142,42 @@ impl AngleHistograms {
     }
 }
 
+impl crate::observe::observers::Observable for AngleHistograms {
+    const FILE: &'static str = "orientation_histograms.csv";
+
+    fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
+        let o = &config.orientation;
+        o.enabled
+            .then(|| (AngleHistograms::new(o.bins), o.every_strain))
+    }
+
+    fn sample(&mut self, sim: &crate::sim::Simulation, _: &crate::config::Config) {
+        self.add(&sim.particles.axis);
+    }
+
+    fn write(
+        &self,
+        dir: &std::path::Path,
+        _: &crate::config::Config,
+        window: serde_json::Value,
+    ) -> std::io::Result<serde_json::Value> {
+        crate::observe::observers::write_csv(
+            &dir.join(Self::FILE),
+            &["angle_deg", "p_theta", "p_phi"],
+            &self.table(),
+        )?;
+        Ok(serde_json::json!({
+            "columns": {
+                "angle_deg": "bin centre, degrees in [-90, 90)",
+                "p_theta": "pdf of the in-plane angle theta = atan2(e_y, e_x) mod pi, per radian",
+                "p_phi": "pdf of the out-of-plane angle phi = atan2(e_z, e_x) mod pi, per radian",
+            },
+            "samples": self.theta.iter().sum::<u64>(),
+            "window": window,
+        }))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -165,6 +165,138 @@ impl SurfaceMap {
     }
 }
 
+impl crate::observe::observers::Observable for SurfaceMap {
+    const FILE: &'static str = "surface_map.csv";
+
+    fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
+        let s = &config.surface;
+        s.enabled.then(|| {
+            (
+                SurfaceMap::new(s.belt_rings, s.cap_zones, s.sectors),
+                s.every_strain,
+            )
+        })
+    }
+
+    fn sample(&mut self, sim: &Simulation, _: &crate::config::Config) {
+        self.add(sim);
+    }
+
+    fn write(
+        &self,
+        dir: &std::path::Path,
+        config: &crate::config::Config,
+        window: serde_json::Value,
+    ) -> std::io::Result<serde_json::Value> {
+        write_surface(dir, self, config, window)
+    }
+}
+
+fn write_surface(
+    dir: &std::path::Path,
+    m: &SurfaceMap,
+    config: &crate::config::Config,
+    window: serde_json::Value,
+) -> std::io::Result<serde_json::Value> {
+    let pc = &config.particles;
+    let (r, h) = (
+        0.5 * pc.diameter,
+        0.5 * pc.diameter * (pc.aspect_ratio - 1.0),
+    );
+    let area = std::f64::consts::TAU * r * 2.0 * h + 4.0 * std::f64::consts::PI * r * r;
+    let grains = m.grain_samples.max(1.0);
+    let n = pc.count as f64;
+    let p_y = config.shear.pressure;
+    let shear_power = m.shear_power / m.samples.max(1) as f64;
+    let mut rows = Vec::new();
+    let mut text_rows = Vec::new();
+    for e in 0..m.force.len() {
+        let (part, band, sector, range, az, a_k) = m.geometry(e, r, h);
+        let f = m.force[e] / grains;
+        let power = m.power[e] / grains;
+        // Elements of zero area (the belt of a sphere) get 0.
+        let (force_norm, power_norm) = if a_k > 0.0 {
+            (
+                f.length() / (a_k * p_y),
+                n * power * area / (shear_power * a_k),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        rows.push((part, band, sector));
+        text_rows.push(vec![
+            e as f64,
+            band as f64,
+            sector as f64,
+            range[0],
+            range[1],
+            az[0],
+            az[1],
+            a_k,
+            m.hits[e] as f64 / grains,
+            f.x,
+            f.y,
+            f.z,
+            force_norm,
+            power_norm,
+        ]);
+    }
+    let header = [
+        "element",
+        "part",
+        "band",
+        "sector",
+        "range_min",
+        "range_max",
+        "azimuth_min_deg",
+        "azimuth_max_deg",
+        "area",
+        "contacts_per_grain",
+        "force_x",
+        "force_y",
+        "force_z",
+        "force_norm",
+        "power_norm",
+    ];
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).expect("in memory");
+    for ((part, _, _), v) in rows.iter().zip(&text_rows) {
+        let mut rec: Vec<String> = vec![format!("{}", v[0] as usize), part.name().to_string()];
+        rec.extend(v[1..3].iter().map(|x| format!("{}", *x as usize)));
+        rec.extend(v[3..].iter().map(|x| x.to_string()));
+        w.write_record(&rec).expect("in memory");
+    }
+    crate::io::write_atomic(
+        &dir.join("surface_map.csv"),
+        &w.into_inner().expect("in memory"),
+    )?;
+    Ok(serde_json::json!({
+        "columns": {
+            "element": "element index",
+            "part": "belt, top_cap (+z end of the body axis) or bottom_cap",
+            "band": "belt: ring from the bottom; caps: zone from the tip",
+            "sector": "azimuth sector around the body axis",
+            "range_min": "belt: axial coordinate (d); caps: polar angle from the tip (degrees)",
+            "range_max": "upper end of the same",
+            "azimuth_min_deg": "azimuth of the body frame, degrees",
+            "azimuth_max_deg": "upper end of the same",
+            "area": "element area A_k of a grain of the mean size (d^2)",
+            "contacts_per_grain": "contacts on the element per grain and sample",
+            "force_x": "body-frame x of <F_k>, the mean force on the element per grain and sample (k d)",
+            "force_y": "body-frame y of <F_k>",
+            "force_z": "body-frame z (along the axis) of <F_k>",
+            "force_norm": "|<F_k>| / (A_k p_y) (the paper's Fig. 8, first columns)",
+            "power_norm": "N <P_k> A / (sigma_xy gamma_dot V A_k) (Fig. 8, second columns; averages to 1 over the surface)",
+        },
+        "samples": m.samples,
+        "grain_area": area,
+        "p_y": p_y,
+        "mean_shear_power": shear_power,
+        "window": window,
+    }))
+}
+
+
 #[cfg(test)]
 mod tests {
     use super::*;

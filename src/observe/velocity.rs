@@ -192,6 +192,77 @@ impl Autocorrelation {
     }
 }
 
+impl crate::observe::observers::Observable for VelocityHistogram {
+    const FILE: &'static str = "velocity_distribution.csv";
+
+    fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
+        let v = &config.velocity;
+        v.enabled
+            .then(|| (VelocityHistogram::new(v.bins, v.range), v.every_strain))
+    }
+
+    fn sample(&mut self, sim: &crate::sim::Simulation, _: &crate::config::Config) {
+        self.add(&fluctuations_by_id(&sim.particles, &sim.domain));
+    }
+
+    fn write(
+        &self,
+        dir: &std::path::Path,
+        _: &crate::config::Config,
+        window: serde_json::Value,
+    ) -> std::io::Result<serde_json::Value> {
+        crate::observe::observers::write_csv(
+            &dir.join(Self::FILE),
+            &["v_over_rms", "p_x", "p_y", "p_z"],
+            &self.table(),
+        )?;
+        Ok(serde_json::json!({
+            "columns": {
+                "v_over_rms": "bin centre of v*_a / rms(v*_a), the rms of the same sample",
+                "p_x": "pdf of the x (flow) component", "p_y": "pdf of the y (gradient) component", "p_z": "pdf of the z (vorticity) component",
+            },
+            "outside_range": self.outside,
+            "window": window,
+        }))
+    }
+}
+
+impl crate::observe::observers::Observable for Autocorrelation {
+    const FILE: &'static str = "velocity_autocorrelation.csv";
+
+    fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
+        let v = &config.velocity;
+        let lags = (v.acf_window / v.acf_interval).round() as usize + 1;
+        v.enabled
+            .then(|| (Autocorrelation::new(v.acf_interval, lags), v.acf_interval))
+    }
+
+    fn sample(&mut self, sim: &crate::sim::Simulation, _: &crate::config::Config) {
+        self.add(fluctuations_by_id(&sim.particles, &sim.domain));
+    }
+
+    fn write(
+        &self,
+        dir: &std::path::Path,
+        _: &crate::config::Config,
+        window: serde_json::Value,
+    ) -> std::io::Result<serde_json::Value> {
+        crate::observe::observers::write_csv(
+            &dir.join(Self::FILE),
+            &["strain_lag", "C", "C_x", "C_y", "C_z"],
+            &self.table(),
+        )?;
+        Ok(serde_json::json!({
+            "columns": {
+                "strain_lag": "lag gamma_dot tau",
+                "C": "<v*(t).v*(t+tau)> / <v*(t).v*(t)> over particles and time origins",
+                "C_x": "the same for the x component", "C_y": "y component", "C_z": "z component",
+            },
+            "window": window,
+        }))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -593,7 +593,7 @@ fn drive(
                 if measured {
                     state.sampler.accumulate(&state.sim);
                     if let Some(o) = state.observers.as_mut() {
-                        o.observe(&state.sim);
+                        o.observe(&state.sim, &state.config);
                     }
                 }
                 let s = state.sim.step;
