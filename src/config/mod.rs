@@ -3,6 +3,7 @@
 //! anything runs. Units: mean diameter `d`, grain density `rho` and contact
 //! stiffness `k` (all 1 by default) set length, mass and time.
 
+pub mod keys;
 pub mod overrides;
 pub mod template;
 
@@ -504,158 +505,19 @@ impl Config {
                 })
             }
         }
-        let p = &self.particles;
-        check(p.count >= 2, "particles.count", p.count, "an integer >= 2")?;
-        check(
-            p.aspect_ratio >= 1.0 && p.aspect_ratio <= 50.0,
-            "particles.aspect_ratio",
-            p.aspect_ratio,
-            "1 <= alpha <= 50 (1 is a sphere)",
-        )?;
-        check(
-            p.polydispersity >= 0.0 && p.polydispersity * 3f64.sqrt() < 0.95,
-            "particles.polydispersity",
-            p.polydispersity,
-            "0 <= sigma < 0.548 (the uniform size distribution on [1 - sqrt(3) sigma, 1 + sqrt(3) sigma] must stay positive)",
-        )?;
-        check(
-            p.diameter > 0.0 && p.diameter.is_finite(),
-            "particles.diameter",
-            p.diameter,
-            "a finite positive number",
-        )?;
-        check(
-            p.density > 0.0 && p.density.is_finite(),
-            "particles.density",
-            p.density,
-            "a finite positive number",
-        )?;
-        let c = &self.contact;
-        check(
-            c.stiffness > 0.0 && c.stiffness.is_finite(),
-            "contact.stiffness",
-            c.stiffness,
-            "a finite positive number",
-        )?;
-        check(
-            c.restitution > 0.0 && c.restitution <= 1.0,
-            "contact.restitution",
-            c.restitution,
-            "0 < e <= 1",
-        )?;
-        check(
-            c.friction >= 0.0 && c.friction.is_finite(),
-            "contact.friction",
-            c.friction,
-            "mu_p >= 0",
-        )?;
-        let s = &self.shear;
-        check(
-            s.inertial_number >= 0.0 && s.inertial_number <= 10.0,
-            "shear.inertial_number",
-            s.inertial_number,
-            "0 <= I <= 10",
-        )?;
-        check(
-            s.pressure > 0.0 && s.pressure.is_finite(),
-            "shear.pressure",
-            s.pressure,
-            "a finite positive number (in units of k/d)",
-        )?;
-        check(
-            s.barostat_gain > 0.0 && s.barostat_gain <= 10.0,
-            "shear.barostat_gain",
-            s.barostat_gain,
-            "0 < g <= 10",
-        )?;
-        let b = &self.box_shape;
-        check(
-            b.lx_over_ly > 0.1 && b.lx_over_ly < 10.0,
-            "box.lx_over_ly",
-            b.lx_over_ly,
-            "0.1 < Lx/Ly < 10",
-        )?;
-        check(
-            b.lz_over_ly > 0.1 && b.lz_over_ly < 10.0,
-            "box.lz_over_ly",
-            b.lz_over_ly,
-            "0.1 < Lz/Ly < 10",
-        )?;
-        let n = &self.neighbour;
-        check(
-            n.skin > 0.0 && n.skin <= 5.0,
-            "neighbour.skin",
-            n.skin,
-            "0 < skin <= 5 (in units of d)",
-        )?;
-        let q = &self.preparation;
-        check(
-            q.initial_volume_fraction > 0.0 && q.initial_volume_fraction <= 0.25,
-            "preparation.initial_volume_fraction",
-            q.initial_volume_fraction,
-            "0 < phi_0 <= 0.25 (random sequential placement jams above)",
-        )?;
-        check(
-            q.compression_rate > 0.0 && q.compression_rate <= 1.0,
-            "preparation.compression_rate",
-            q.compression_rate,
-            "0 < rate <= 1 (in units of sqrt(p/rho)/d)",
-        )?;
-        check(
-            q.pressure_tolerance > 0.0 && q.pressure_tolerance < 1.0,
-            "preparation.pressure_tolerance",
-            q.pressure_tolerance,
-            "0 < tolerance < 1",
-        )?;
-        check(
-            q.kinetic_tolerance > 0.0,
-            "preparation.kinetic_tolerance",
-            q.kinetic_tolerance,
-            "a positive number",
-        )?;
-        check(
-            q.max_time > 0.0,
-            "preparation.max_time",
-            q.max_time,
-            "a positive number (in inertial times)",
-        )?;
-        let r = &self.run;
-        check(
-            r.strain > 0.0 && r.strain.is_finite(),
-            "run.strain",
-            r.strain,
-            "a finite positive number",
-        )?;
-        check(
-            r.threads <= 4096,
-            "run.threads",
-            r.threads,
-            "0 (all cores) or a thread count",
-        )?;
-        check(
-            r.dt >= 0.0 && r.dt.is_finite(),
-            "run.dt",
-            r.dt,
-            "0 (automatic: t_c / steps_per_collision) or a positive time step",
-        )?;
-        check(
-            r.steps_per_collision >= 2.0 && r.steps_per_collision.is_finite(),
-            "run.steps_per_collision",
-            r.steps_per_collision,
-            ">= 2 (50 is the default; below 10 collisions are poorly resolved)",
-        )?;
-        check(
-            r.max_overlap > 0.0 && r.max_overlap <= 1.0,
-            "run.max_overlap",
-            r.max_overlap,
-            "0 < fraction <= 1 of the smaller diameter",
-        )?;
-        check(
-            r.target_stderr >= 0.0 && r.target_stderr.is_finite(),
-            "run.target_stderr",
-            r.target_stderr,
-            "0 (off: the run ends at run.strain) or a positive standard error of mu (e.g. 0.005)",
-        )?;
+        // Each key's own range (config/keys.rs), in the template's order.
+        for key in keys::KEYS {
+            key.check(self)?;
+        }
+        // What relates two keys, or depends on other values.
+        let (r, s) = (&self.run, &self.shear);
+        if s.inertial_number == 0.0 {
+            return Err(ConfigError::OutOfRange {
+                key: "shear.inertial_number".into(),
+                value: "0".into(),
+                allowed: "I > 0 for a shear run".into(),
+            });
+        }
         if r.target_stderr > 0.0 {
             check(
                 r.max_strain >= r.strain && r.max_strain.is_finite(),
@@ -683,95 +545,7 @@ impl Config {
                 ),
             )?;
         }
-        let o = &self.output;
-        check(
-            o.sample_strain > 0.0,
-            "output.sample_strain",
-            o.sample_strain,
-            "a positive strain interval",
-        )?;
-        check(
-            (1..=100_000).contains(&o.measure_every_steps),
-            "output.measure_every_steps",
-            o.measure_every_steps,
-            "1 (every step) <= steps <= 100000; 10 is the default",
-        )?;
-        check(
-            o.average_from >= 0.0 && o.average_from < 1.0,
-            "output.average_from",
-            o.average_from,
-            "0 <= fraction < 1 of the run",
-        )?;
-        if s.inertial_number == 0.0 {
-            return Err(ConfigError::OutOfRange {
-                key: "shear.inertial_number".into(),
-                value: "0".into(),
-                allowed: "I > 0 for a shear run".into(),
-            });
-        }
-        let c = &self.checkpoint;
-        check(
-            c.wall_minutes >= 0.0 && c.wall_minutes.is_finite(),
-            "checkpoint.wall_minutes",
-            c.wall_minutes,
-            "0 (off) or a positive number of minutes",
-        )?;
-        check(
-            c.keep >= 1 && c.keep <= 1000,
-            "checkpoint.keep",
-            c.keep,
-            "1 <= keep <= 1000",
-        )?;
-        let t = &self.trajectory;
-        check(
-            t.every_strain > 0.0 && t.every_strain.is_finite(),
-            "trajectory.every_strain",
-            t.every_strain,
-            "a positive strain interval (set trajectory.enabled = false for no trajectory)",
-        )?;
-        check(
-            t.size_bins >= 1 && t.size_bins <= 256,
-            "trajectory.size_bins",
-            t.size_bins,
-            "1 <= bins <= 256",
-        )?;
-        check(
-            o.block_strain > 0.0 && o.block_strain.is_finite(),
-            "output.block_strain",
-            o.block_strain,
-            "a positive strain",
-        )?;
-        for (key, v) in [
-            ("orientation.every_strain", self.orientation.every_strain),
-            ("velocity.every_strain", self.velocity.every_strain),
-            ("deformation.every_strain", self.deformation.every_strain),
-            ("surface.every_strain", self.surface.every_strain),
-            ("velocity.acf_interval", self.velocity.acf_interval),
-        ] {
-            check(
-                v > 0.0 && v.is_finite(),
-                key,
-                v,
-                "a positive strain interval (switch the observer off with enabled = false)",
-            )?;
-        }
-        for (key, v) in [
-            ("orientation.bins", self.orientation.bins),
-            ("velocity.bins", self.velocity.bins),
-            ("deformation.bins", self.deformation.bins),
-            ("surface.belt_rings", self.surface.belt_rings),
-            ("surface.cap_zones", self.surface.cap_zones),
-            ("surface.sectors", self.surface.sectors),
-        ] {
-            check(v >= 1 && v <= 10_000, key, v, "1 <= n <= 10000")?;
-        }
         let v = &self.velocity;
-        check(
-            v.range > 0.0 && v.range.is_finite(),
-            "velocity.range",
-            v.range,
-            "a finite positive number of rms",
-        )?;
         check(
             v.acf_window >= v.acf_interval && v.acf_window / v.acf_interval <= 10_000.0,
             "velocity.acf_window",
@@ -779,24 +553,6 @@ impl Config {
             "acf_interval <= window <= 10000 acf_interval",
         )?;
         let g = &self.deformation;
-        check(
-            g.region_fraction > 0.0 && g.region_fraction <= 1.0,
-            "deformation.region_fraction",
-            g.region_fraction,
-            "0 < fraction <= 1 of the largest box side",
-        )?;
-        check(
-            g.min.is_finite(),
-            "deformation.min",
-            g.min,
-            "a finite number",
-        )?;
-        check(
-            g.max.is_finite(),
-            "deformation.max",
-            g.max,
-            "a finite number",
-        )?;
         // Blame the bound that was changed (both changed: the upper one).
         let default = DeformationConfig::default();
         if g.min != default.min && g.max == default.max {

@@ -15,7 +15,7 @@
 
 pub mod state;
 
-use crate::config::{overrides, template, Config};
+use crate::config::{keys, overrides, template, Config};
 use crate::contact::Measure;
 use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
@@ -260,28 +260,9 @@ pub fn resume(
     })
 }
 
-/// Keys that may change when a run is resumed: they change how the run
-/// goes on, not the state it has reached.
-pub const RESUMABLE_KEYS: &[&str] = &[
-    "run.threads",
-    "run.strain",
-    "run.dt",
-    "run.steps_per_collision",
-    "run.max_overlap",
-    "run.target_stderr",
-    "run.max_strain",
-    "output.sample_strain",
-    "output.measure_every_steps",
-    "output.transient",
-    "output.average_from",
-    "checkpoint.wall_minutes",
-    "checkpoint.every_steps",
-    "checkpoint.keep",
-    "trajectory.every_strain",
-];
-
 /// Refuse a resumed configuration that differs from the checkpoint's in a
-/// key outside [`RESUMABLE_KEYS`].
+/// key that is not resumable (`config::keys`: they change how the run goes
+/// on, not the state it has reached).
 pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
     let a = toml::Table::try_from(old).expect("config serialises");
     let b = toml::Table::try_from(new).expect("config serialises");
@@ -291,7 +272,7 @@ pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
         };
         for (key, value) in values {
             let name = format!("{section}.{key}");
-            if RESUMABLE_KEYS.contains(&name.as_str()) {
+            if keys::resumable(&name) {
                 continue;
             }
             if other.get(key) != Some(value) {
@@ -301,7 +282,7 @@ pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
                     allowed: format!(
                         "the checkpoint's value {value}: it is part of the state of the run \
                          (start a new run to change it; on resume only {} may change)",
-                        RESUMABLE_KEYS.join(", ")
+                        keys::resumable_keys().join(", ")
                     ),
                 });
             }

@@ -7,7 +7,8 @@ use super::{
 use crate::config::Config;
 use crate::error::RunError;
 use crate::io::{checkpoint, write_atomic};
-use crate::runner::{self, state::RunState, Monitor, Options, Progress, RESUMABLE_KEYS};
+use crate::config::keys::resumable_keys;
+use crate::runner::{self, state::RunState, Monitor, Options, Progress};
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -162,7 +163,7 @@ impl Monitor for RunMonitor<'_> {
 /// The `--set` values that a resumed run takes from the plan.
 fn resume_sets(config: &Config) -> Vec<String> {
     let table = toml::Table::try_from(config).expect("config serialises");
-    RESUMABLE_KEYS
+    resumable_keys()
         .iter()
         .filter_map(|key| {
             let (section, name) = key.split_once('.')?;

@@ -21,7 +21,7 @@
 //! checkpoint or starts it. A run claimed by a live worker is left to it;
 //! a stale claim (a killed worker) is taken over. Changing a value that
 //! changes a run's state (anything outside
-//! [`crate::runner::RESUMABLE_KEYS`]) makes that run fail with the key
+//! `config::keys`, the keys marked resumable) makes that run fail with the key
 //! named instead of mixing two configurations; a longer `run.strain`
 //! extends finished runs.
 
