@@ -23,7 +23,7 @@ use rodflow::contact::Measure;
 use rodflow::error::{ConfigError as EngineConfigError, RunError as EngineRunError};
 use rodflow::observe::{Sampler, COLUMNS};
 use rodflow::prepare::{self, Compressor};
-use rodflow::runner::{self, Monitor, Options, Progress};
+use rodflow::runner::{self, Level, Monitor, Options, Progress};
 use rodflow::sweep::{self, SweepMonitor, SweepOptions, SweepSpec};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -448,9 +448,9 @@ fn hms(seconds: f64) -> String {
 }
 
 impl Monitor for Printer {
-    fn message(&mut self, text: &str) {
-        if !self.quiet || text.starts_with("warning") {
-            eprintln!("{text}");
+    fn message(&mut self, level: Level, text: &str) {
+        if !self.quiet || level != Level::Info {
+            eprintln!("{}", level.render(text));
         }
     }
 
@@ -569,9 +569,9 @@ impl SweepMonitor for SweepPrinter {
         );
     }
 
-    fn message(&self, run: &str, text: &str) {
-        if !self.quiet || text.starts_with("warning") || text.contains("failed") {
-            eprintln!("{run}: {text}");
+    fn message(&self, run: &str, level: Level, text: &str) {
+        if !self.quiet || level != Level::Info {
+            eprintln!("{run}: {}", level.render(text));
         }
     }
 }

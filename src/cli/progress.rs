@@ -1,6 +1,6 @@
 //! Progress on stderr: a bar on a terminal, plain log lines otherwise.
 
-use crate::runner::{Monitor, Progress};
+use crate::runner::{Level, Monitor, Progress};
 use crate::sim::Simulation;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -52,10 +52,11 @@ fn status(p: &Progress) -> String {
 pub use crate::sweep::status::hms;
 
 impl Monitor for Terminal {
-    fn message(&mut self, text: &str) {
-        if self.quiet && !text.starts_with("warning") {
+    fn message(&mut self, level: Level, text: &str) {
+        if self.quiet && level == Level::Info {
             return;
         }
+        let text = level.render(text);
         match &self.bar {
             Some(b) => b.println(text),
             None => eprintln!("{text}"),

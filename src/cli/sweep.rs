@@ -1,6 +1,7 @@
 //! `rodflow sweep`, `rodflow fit`, `rodflow plot`: the grid of runs, its
 //! progress display and its error messages.
 
+use crate::runner::Level;
 use super::progress::hms;
 use crate::analysis::{fit_sweep, FitOptions};
 use crate::config::overrides::locate_path;
@@ -73,16 +74,15 @@ impl SweepMonitor for SweepTerminal {
         }
     }
 
-    fn message(&self, run: &str, text: &str) {
-        if text.contains(" drifts within the steady window") {
+    fn message(&self, run: &str, level: Level, text: &str) {
+        if level == Level::Drift {
             self.drifts.lock().expect("lock").insert(run.to_string());
             return;
         }
-        if text.starts_with("warning") && !self.shown.lock().expect("lock").insert(text.to_string())
-        {
+        if level == Level::Warning && !self.shown.lock().expect("lock").insert(text.to_string()) {
             return;
         }
-        let text = format!("{run}: {text}");
+        let text = format!("{run}: {}", level.render(text));
         match &self.bar {
             Some(b) => b.println(text),
             None => eprintln!("{text}"),

@@ -222,7 +222,7 @@ pub fn layering_ordered(particles: usize) -> f64 {
 }
 
 /// The verdict on the steady window's mean `q6` and `layering`: `None`
-/// when amorphous, else a warning to show.
+/// when amorphous, else the warning to show.
 pub fn ordered(q6: f64, layering: f64, particles: usize) -> Option<String> {
     let crystal = q6 > Q6_ORDERED;
     let layers = layering > layering_ordered(particles);
@@ -235,7 +235,7 @@ pub fn ordered(q6: f64, layering: f64, particles: usize) -> Option<String> {
         _ => "layered",
     };
     Some(format!(
-        "warning: the packing {what} in the steady window (q6 = {q6:.3}: amorphous ~0.14-0.2, fcc \
+        "the packing {what} in the steady window (q6 = {q6:.3}: amorphous ~0.14-0.2, fcc \
          0.575, ordered above {Q6_ORDERED}; layering = {layering:.3}, ordered above {:.2}): its \
          rheology is that of an ordered packing, not of a dense amorphous flow; polydispersity \
          (particles.polydispersity >= 0.1) or friction keeps it amorphous",

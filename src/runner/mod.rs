@@ -61,8 +61,40 @@ impl Progress {
     }
 }
 
+/// What kind of message a monitor is given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// Progress and facts (shown unless quiet).
+    Info,
+    /// Something to look at (always shown).
+    Warning,
+    /// A column drifts within the steady window: a warning that sweeps
+    /// collect into one line.
+    Drift,
+    /// A run failed (sweeps).
+    Failure,
+}
+
+impl Level {
+    /// The text as shown and logged: `warning: ...` for warnings and
+    /// drifts, `failed: ...` for failures.
+    pub fn render(self, text: &str) -> String {
+        match self {
+            Level::Info => text.to_string(),
+            Level::Warning | Level::Drift => format!("warning: {text}"),
+            Level::Failure => format!("failed: {text}"),
+        }
+    }
+}
+
 pub trait Monitor: Send {
-    fn message(&mut self, text: &str);
+    fn message(&mut self, level: Level, text: &str);
+    fn info(&mut self, text: &str) {
+        self.message(Level::Info, text);
+    }
+    fn warn(&mut self, text: &str) {
+        self.message(Level::Warning, text);
+    }
     fn preparing(&mut self, _sim: &Simulation) {}
     fn shearing(&mut self, _progress: &Progress) {}
     fn finished(&mut self) {}
@@ -71,7 +103,7 @@ pub trait Monitor: Send {
 /// A monitor that says nothing.
 pub struct Silent;
 impl Monitor for Silent {
-    fn message(&mut self, _text: &str) {}
+    fn message(&mut self, _: Level, _: &str) {}
 }
 
 /// How a run is driven, beyond its configuration.
@@ -183,7 +215,7 @@ pub fn resume(
             }
         };
         // Killed before its first checkpoint: nothing to lose by starting again.
-        monitor.message(&format!(
+        monitor.info(&format!(
             "{}: no checkpoint yet; starting the run again from config.toml",
             dir.display()
         ));
@@ -191,8 +223,8 @@ pub fn resume(
         return run_with(&config, dir, options, monitor);
     };
     for (path, why) in &loaded.skipped {
-        monitor.message(&format!(
-            "warning: skipping checkpoint {}: {why}",
+        monitor.warn(&format!(
+            "skipping checkpoint {}: {why}",
             path.display()
         ));
     }
@@ -226,7 +258,7 @@ pub fn resume(
     }
     let loaded_step = state.steps;
     in_pool(config.run.threads, |threads| {
-        monitor.message(&format!(
+        monitor.info(&format!(
             "resuming {} from {} (step {loaded_step}, {}){}",
             dir.display(),
             loaded.path.display(),
@@ -240,7 +272,7 @@ pub fn resume(
         let changed = state.config != config.normalised();
         apply_changes(&mut state, &config);
         if state.phase == Phase::Finished {
-            monitor.message(&format!(
+            monitor.info(&format!(
                 "the run is finished at strain {:.4}; extend it with --set run.strain=... \
                  (summary.json is written again)",
                 state.sim.strain
@@ -341,7 +373,7 @@ fn set_aside(paths: &[(u64, PathBuf)], monitor: &mut dyn Monitor) -> Result<(), 
         aside.push(".unreadable");
         std::fs::rename(path, &aside)
             .map_err(RunError::io(format!("renaming {}", path.display())))?;
-        monitor.message(&format!("  kept as {}", PathBuf::from(aside).display()));
+        monitor.info(&format!("  kept as {}", PathBuf::from(aside).display()));
     }
     Ok(())
 }
@@ -375,7 +407,7 @@ fn read_run_config(dir: &Path) -> Option<std::io::Result<String>> {
 
 fn announce(monitor: &mut dyn Monitor, config: &Config, threads: usize) {
     let d = config.derived();
-    monitor.message(&format!(
+    monitor.info(&format!(
         "{} particles, alpha = {}, mu_p = {}, I = {}: gamma_dot = {:.4e}, dt = {:.4e} (t_c = {:.4}), {} steps, {} threads",
         config.particles.count,
         config.particles.aspect_ratio,
@@ -388,7 +420,7 @@ fn announce(monitor: &mut dyn Monitor, config: &Config, threads: usize) {
         threads
     ));
     for w in config.warnings() {
-        monitor.message(&format!("warning: {w}"));
+        monitor.warn(&w);
     }
 }
 
@@ -413,8 +445,8 @@ impl Files {
             match GsdWriter::restore(&path, gsd.clone()) {
                 Ok(w) => files.trajectory = Some(w),
                 Err(e) => {
-                    monitor.message(&format!(
-                        "warning: cannot restore {} ({e}); starting a new trajectory",
+                    monitor.warn(&format!(
+                        "cannot restore {} ({e}); starting a new trajectory",
                         path.display()
                     ));
                 }
@@ -641,8 +673,8 @@ fn drive(
     let drifts = summary::drift(summary::kept(&state.rows, &window));
     let mut summary = summary::averages(&state.rows, &window, &drifts);
     for d in &drifts {
-        monitor.message(&format!(
-            "warning: {} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
+        monitor.message(Level::Drift, &format!(
+            "{} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
              {:.4} +- {:.2e} in its second ({:.1} standard errors apart); it wanders on times \
              comparable to the run, so its error bar is too small: run longer \
              (`rodflow resume DIR --set run.strain=...`) or compare seeds",
@@ -655,7 +687,7 @@ fn drive(
         sim.particles.len(),
     );
     if let Some(w) = &verdict {
-        monitor.message(w);
+        monitor.warn(w);
     }
     summary.ordered = verdict.is_some();
     if let Some(o) = &state.observers {
@@ -773,7 +805,7 @@ fn report_compression(monitor: &mut dyn Monitor, c: &Compression) {
             " (did not meet the stability tolerances within preparation.max_time; shearing anyway)",
         );
     }
-    monitor.message(&text);
+    monitor.info(&text);
 }
 
 #[cfg(test)]

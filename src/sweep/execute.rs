@@ -8,7 +8,7 @@ use crate::config::Config;
 use crate::error::RunError;
 use crate::io::{checkpoint, write_atomic};
 use crate::config::keys::resumable_keys;
-use crate::runner::{self, state::RunState, Monitor, Options, Progress};
+use crate::runner::{self, state::RunState, Level, Monitor, Options, Progress};
 use std::io::Write;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -36,7 +36,8 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
         Err(e) => {
             cx.monitor.message(
                 &run.name,
-                &format!("warning: claiming the run: {e}; left to other workers"),
+                Level::Warning,
+                &format!("claiming the run: {e}; left to other workers"),
             );
             return Attempt::Settled;
         }
@@ -79,13 +80,14 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
         log(&dir, "abandoned: another worker took the run over");
         cx.monitor.message(
             &run.name,
-            "warning: another worker took this run over (this one missed its heartbeats \
+            Level::Warning,
+            "another worker took this run over (this one missed its heartbeats \
              past the stale threshold): abandoned here, nothing recorded",
         );
         (status, error) = (Status::Running, None);
     } else {
         if let Some(e) = &error {
-            cx.monitor.message(&run.name, &format!("failed: {e}"));
+            cx.monitor.message(&run.name, Level::Failure, e);
         }
         if matches!(status, Status::Done | Status::Failed) {
             let record = Record {
@@ -95,8 +97,11 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
             };
             let text = serde_json::to_string_pretty(&record).expect("json") + "\n";
             if let Err(e) = write_atomic(&dir.join(RECORD), text.as_bytes()) {
-                cx.monitor
-                    .message(&run.name, &format!("warning: writing {RECORD}: {e}"));
+                cx.monitor.message(
+                    &run.name,
+                    Level::Warning,
+                    &format!("writing {RECORD}: {e}"),
+                );
             }
         }
     }
@@ -112,8 +117,11 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
         s.fraction
     };
     if let Err(e) = active.claim.release(fraction) {
-        cx.monitor
-            .message(&run.name, &format!("warning: releasing the claim: {e}"));
+        cx.monitor.message(
+            &run.name,
+            Level::Warning,
+            &format!("releasing the claim: {e}"),
+        );
     }
     Attempt::Ran
 }
@@ -139,12 +147,12 @@ struct RunMonitor<'a> {
 }
 
 impl Monitor for RunMonitor<'_> {
-    fn message(&mut self, text: &str) {
+    fn message(&mut self, level: Level, text: &str) {
         if let Some(f) = &mut self.log {
-            let _ = writeln!(f, "{text}");
+            let _ = writeln!(f, "{}", level.render(text));
         }
-        if text.starts_with("warning") {
-            self.sweep.message(self.name, text);
+        if level != Level::Info {
+            self.sweep.message(self.name, level, text);
         }
     }
 
@@ -224,7 +232,7 @@ fn execute(
         }
     };
     if let Some(e) = &error {
-        monitor.message(&format!("failed: {e}"));
+        monitor.message(Level::Failure, e);
     }
     (status, error)
 }

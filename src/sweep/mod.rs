@@ -40,6 +40,7 @@ pub mod work;
 pub use shard::Shard;
 pub use spec::{PlannedRun, SpecError, SweepSpec};
 
+use crate::runner::Level;
 use crate::io::write_atomic;
 use claim::{Claim, Claims, Worker};
 use serde::{Deserialize, Serialize};
@@ -131,15 +132,16 @@ pub struct Overview {
 
 pub trait SweepMonitor: Sync {
     fn update(&self, overview: &Overview);
-    /// A message of run `run` worth showing (warnings, failures).
-    fn message(&self, run: &str, text: &str);
+    /// A message of run `run` worth showing (warnings, failures): shown
+    /// as `level.render(text)`.
+    fn message(&self, run: &str, level: Level, text: &str);
 }
 
 /// A monitor that says nothing.
 pub struct Quiet;
 impl SweepMonitor for Quiet {
     fn update(&self, _: &Overview) {}
-    fn message(&self, _: &str, _: &str) {}
+    fn message(&self, _: &str, _: Level, _: &str) {}
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -393,7 +395,7 @@ fn drive(
                     source.report(i, attempt);
                     if attempt == Attempt::Ran {
                         if let Err(e) = write_index(&cx) {
-                            monitor.message(&runs[i].name, &format!("warning: {e}"));
+                            monitor.message(&runs[i].name, Level::Warning, &e.to_string());
                         }
                     }
                 }
@@ -462,7 +464,8 @@ fn heartbeats(
             }
             Err(e) => monitor.message(
                 &runs[a.slot].name,
-                &format!("warning: refreshing the claim's heartbeat: {e}"),
+                Level::Warning,
+                &format!("refreshing the claim's heartbeat: {e}"),
             ),
         }
     }
