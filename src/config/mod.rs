@@ -12,6 +12,10 @@ use serde::{Deserialize, Serialize};
 use crate::error::ConfigError;
 use crate::particles::shape::Spherocylinder;
 
+/// Fewest particles a region of the local deformation (`observe::deformation`)
+/// needs for its velocity gradient; the configuration warns below 1.5 times it.
+pub const MIN_REGION_PARTICLES: usize = 8;
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
@@ -477,7 +481,7 @@ impl Config {
         let per_region = 0.6 * side.powi(3) / volume;
         // Warn where the regression often lacks its minimum of particles
         // (below 1.5 times it; the default, about 16 per region, does not).
-        if per_region < 1.5 * crate::observe::deformation::MIN_PARTICLES as f64 {
+        if per_region < 1.5 * MIN_REGION_PARTICLES as f64 {
             out.push(format!(
                 "deformation regions (region_fraction = {}) hold only about {per_region:.0} particles: \
                  the local rates are noisy or missing; use more particles or a larger region_fraction",

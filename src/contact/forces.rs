@@ -9,7 +9,7 @@
 
 use super::kernel::{evaluate_pairs, Measure, PairView};
 use super::law::ContactLaw;
-use super::pair::Pair;
+use crate::neighbour::pair::Pair;
 use crate::domain::LeesEdwardsBox;
 use crate::neighbour::NeighbourList;
 use crate::particles::{omega_from, Particles};
@@ -173,9 +173,9 @@ impl Disjoint {
     }
 }
 
-/// Evaluate all pairs, write `force`/`torque` of every particle, then (if
-/// `kick` is not 0) kick velocities and angular momenta by `kick` with the
-/// new forces, and return the contact sums.
+/// Evaluate all pairs, write `force`/`torque` of every particle and return
+/// the contact sums (the second half kick with these forces is
+/// `integrate::second_kick`).
 ///
 /// With [`Measure::Minimal`] only what the step itself needs is summed
 /// (the diagonal of the virial, the contact count, the largest overlap;
@@ -188,7 +188,6 @@ pub fn compute_forces<L: ContactLaw>(
     list: &mut NeighbourList,
     domain: &LeesEdwardsBox,
     dt: f64,
-    kick: f64,
     measure: Measure,
     scratch: &mut ForceScratch,
 ) -> ContactSums {
@@ -275,9 +274,6 @@ pub fn compute_forces<L: ContactLaw>(
             (partial, per),
         )
     };
-    if kick != 0.0 {
-        kick_after_forces(particles, kick);
-    }
     sums
 }
 
@@ -439,33 +435,4 @@ fn evaluate_chunks<L: ContactLaw>(
         );
         *s = local;
     }
-}
-
-/// The second half kick of velocity Verlet with the forces just evaluated
-/// (the same arithmetic as `integrate::kick`, then `w` from the new `L`).
-fn kick_after_forces(p: &mut Particles, kick: f64) {
-    (
-        (
-            p.vel.par_iter_mut(),
-            p.ang_mom.par_iter_mut(),
-            p.omega.par_iter_mut(),
-        ),
-        (
-            p.force.par_iter(),
-            p.torque.par_iter(),
-            p.inv_mass.par_iter(),
-        ),
-        (
-            p.axis.par_iter(),
-            p.inv_inertia_perp.par_iter(),
-            p.inv_inertia_diff.par_iter(),
-        ),
-    )
-        .into_par_iter()
-        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
-        .for_each(|((v, l, w), (f, t, inv_m), (e, inv_perp, inv_diff))| {
-            *v += *f * (kick * inv_m);
-            *l += *t * kick;
-            *w = omega_from(*l, *e, *inv_perp, *inv_diff);
-        });
 }

@@ -1,13 +1,12 @@
-//! Contacts: the pair record with its tangential history, the contact law,
-//! and the force kernel that evaluates every pair of the neighbour list.
+//! Contacts: the contact law and the force kernel that evaluates every
+//! pair of the neighbour list (the pair record with its tangential history
+//! lives with the list: `neighbour::pair`, `neighbour::history`).
 
 pub mod forces;
-pub mod history;
 pub mod kernel;
 pub mod law;
-pub mod pair;
 
 pub use forces::{compute_forces, ContactSums};
 pub use kernel::Measure;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};
-pub use pair::Pair;
+pub use crate::neighbour::pair::Pair;

@@ -9,4 +9,4 @@ pub mod rotation;
 pub mod translation;
 
 pub use rotation::free_rotation;
-pub use translation::{drift, kick};
+pub use translation::{drift, kick, second_kick};

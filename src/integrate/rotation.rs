@@ -27,17 +27,8 @@ pub fn free_rotation(q: DQuat, e: DVec3, l: DVec3, inv_perp: f64, inv_diff: f64,
     })
 }
 
-/// The body axis `q z` of a unit quaternion: the third column of its
-/// rotation matrix (a third of the arithmetic of a general `q v`).
-#[inline]
-pub fn body_axis(q: DQuat) -> DVec3 {
-    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
-    DVec3::new(
-        2.0 * (x * z + w * y),
-        2.0 * (y * z - w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    )
-}
+pub use crate::particles::body_axis;
+
 
 /// Back onto the unit sphere. A product of unit quaternions is off by a few
 /// rounding errors, `|q|^2 = 1 + eps`; one Newton step for `1/sqrt(|q|^2)`,

@@ -35,6 +35,36 @@ pub fn kick(p: &mut Particles, h: f64) {
         });
 }
 
+/// The second half kick of velocity Verlet with the forces just evaluated:
+/// the arithmetic of [`kick`], then `w` from the new `L` (the first kick
+/// leaves `w` to the drift, which recomputes it before any read).
+pub fn second_kick(p: &mut Particles, kick: f64) {
+    (
+        (
+            p.vel.par_iter_mut(),
+            p.ang_mom.par_iter_mut(),
+            p.omega.par_iter_mut(),
+        ),
+        (
+            p.force.par_iter(),
+            p.torque.par_iter(),
+            p.inv_mass.par_iter(),
+        ),
+        (
+            p.axis.par_iter(),
+            p.inv_inertia_perp.par_iter(),
+            p.inv_inertia_diff.par_iter(),
+        ),
+    )
+        .into_par_iter()
+        .with_min_len(PARTICLES_PER_TASK)
+        .for_each(|((v, l, w), (f, t, inv_m), (e, inv_perp, inv_diff))| {
+            *v += *f * (kick * inv_m);
+            *l += *t * kick;
+            *w = omega_from(*l, *e, *inv_perp, *inv_diff);
+        });
+}
+
 /// `x += v dt` (and the non-affine displacement `u += (v - gamma_dot y x) dt`
 /// for the neighbour list), free rotation of `q` by `dt`, refresh `e` and
 /// `w`, and wrap into the box. Four particles at a time in SIMD lanes (the

@@ -12,8 +12,8 @@
 //! affine rescaling by at most `max(|L/L^0 - 1|, |ln(L/L^0)|) r_list` per axis. The list is
 //! rebuilt when `2 max_i(...) + (gamma_dot t + sum_axes max(|L/L^0 - 1|, |ln L/L^0|)) r_list >= skin`.
 
-use crate::contact::history;
-use crate::contact::pair::Pair;
+use super::history;
+use super::pair::Pair;
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::closest_points;
 use crate::neighbour::CellGrid;
@@ -279,7 +279,7 @@ impl NeighbourList {
             if i >= n || j >= n || i == j {
                 return Err(format!("pair {k} joins particles {i} and {j} of {n}"));
             }
-            if p.key != crate::contact::pair::pair_key(id[i], id[j]) {
+            if p.key != super::pair::pair_key(id[i], id[j]) {
                 return Err(format!(
                     "pair {k}: its key is not that of particles {i} and {j}"
                 ));

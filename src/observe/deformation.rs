@@ -20,8 +20,7 @@ use crate::particles::Particles;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-/// Fewest particles of a region with a gradient.
-pub const MIN_PARTICLES: usize = 8;
+pub use crate::config::MIN_REGION_PARTICLES as MIN_PARTICLES;
 
 /// `(eps_loc, omega_loc)` over `gamma_dot` of every region with a gradient.
 pub fn local_rates(

@@ -9,7 +9,6 @@ pub mod linalg;
 pub mod observers;
 pub mod orientation;
 pub mod steady;
-pub mod stress;
 pub mod structure;
 pub mod summary;
 pub mod summary_json;
@@ -18,6 +17,8 @@ pub mod timeseries;
 pub mod velocity;
 
 pub use observers::Observers;
+/// The stress tensor is the step's own measurement (`sim::stress`).
+pub use crate::sim::stress;
 pub use stress::{kinetic_tensor, Tensor};
 pub use summary_json::Summary;
 pub use timeseries::{col, column, Row, Sample, Sampler, COLUMNS};

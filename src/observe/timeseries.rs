@@ -29,7 +29,7 @@ use crate::config::Config;
 use crate::observe::contacts::contact_stats;
 use crate::observe::deformation::{local_rates, mean_std};
 use crate::observe::orientation::orientation;
-use crate::observe::stress::{add, Tensor};
+use crate::sim::stress::{add, Tensor};
 use crate::observe::structure::structure;
 use crate::observe::velocity::{fluctuations_by_id, mean_square};
 use crate::particles::shape::volume_equivalent_diameter;

@@ -8,7 +8,6 @@
 
 pub mod shape;
 
-use crate::integrate::rotation::body_axis;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -254,6 +253,18 @@ impl Particles {
     pub fn max_contact_distance(&self) -> f64 {
         2.0 * (self.max_radius() + self.max_half_length())
     }
+}
+
+/// The body axis `q z` of a unit quaternion: the third column of its
+/// rotation matrix (a third of the arithmetic of a general `q v`).
+#[inline]
+pub fn body_axis(q: DQuat) -> DVec3 {
+    let (x, y, z, w) = (q.x, q.y, q.z, q.w);
+    DVec3::new(
+        2.0 * (x * z + w * y),
+        2.0 * (y * z - w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
 }
 
 /// `w = L / I_perp + (1/I_par - 1/I_perp) (L.e) e` for an axisymmetric body,

@@ -13,14 +13,15 @@
 //! 4. **neighbours**: rebuild the pair list if the skin may be exhausted;
 //! 5. **forces**: evaluate every pair (contact law, history, dissipation,
 //!    virial) and gather forces and torques per particle;
-//! 6. **kick**: second half kick with the new forces (fused into the
-//!    force gather pass);
+//! 6. **kick**: second half kick with the new forces
+//!    (`integrate::second_kick`);
 //! 7. **measurement**: kinetic stress (needed by the barostat) and the
 //!    step's stress tensor.
 //!
 //! Observers and writers (time series, summaries) run outside the step on
 //! their own schedule and only read the state.
 
+pub mod stress;
 pub mod timers;
 
 use crate::contact::forces::ForceScratch;
@@ -29,7 +30,7 @@ use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::integrate;
 use crate::neighbour::NeighbourList;
-use crate::observe::stress::{cauchy, kinetic_tensor, Tensor};
+use stress::{cauchy, kinetic_tensor, Tensor};
 use crate::particles::Particles;
 use serde::{Deserialize, Serialize};
 use timers::{Lap, StageTimers};
@@ -109,7 +110,6 @@ impl Simulation {
             &mut sim.neighbours,
             &sim.domain,
             sim.dt,
-            0.0,
             Measure::Full,
             &mut sim.scratch_pairs,
         );
@@ -171,11 +171,12 @@ impl Simulation {
             &mut self.neighbours,
             &self.domain,
             dt,
-            0.5 * dt,
             measure,
             &mut self.scratch_pairs,
         );
         lap.lap(&mut self.timers.forces);
+        integrate::second_kick(&mut self.particles, 0.5 * dt);
+        lap.lap(&mut self.timers.integration);
         if !(self.contacts.max_overlap <= self.max_overlap) {
             return Err(self.overlap_error());
         }
