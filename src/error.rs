@@ -137,3 +137,13 @@ fn blow_up_text(
         ),
     }
 }
+
+/// The message of a caught panic (`std::panic::catch_unwind`, a joined
+/// thread): its `String` or `&str` payload, else "unknown".
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown".into())
+}

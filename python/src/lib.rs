@@ -380,14 +380,10 @@ fn interruptible<T: Send>(
     });
     match joined {
         Ok(v) => Ok((v, raised)),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown".into());
-            Err(PyRuntimeError::new_err(format!("rodflow panicked: {what}")))
-        }
+        Err(panic) => Err(PyRuntimeError::new_err(format!(
+            "rodflow panicked: {}",
+            rodflow::error::panic_message(panic.as_ref())
+        ))),
     }
 }
 
@@ -958,7 +954,11 @@ impl Simulation {
             );
             let sep = dr + cp.s * p.axis[i] - cp.t * p.axis[j];
             let dist = sep.length();
-            let n = if dist > 0.0 { sep / dist } else { glam::DVec3::ZERO };
+            let n = if dist > 0.0 {
+                sep / dist
+            } else {
+                glam::DVec3::ZERO
+            };
             let f_n = pair.force.dot(n) * n;
             pairs.push([i as u32, j as u32]);
             ids.push([p.id[i], p.id[j]]);

@@ -1,11 +1,11 @@
 //! `rodflow sweep`, `rodflow fit`, `rodflow plot`: the grid of runs, its
 //! progress display and its error messages.
 
-use crate::runner::Level;
 use super::progress::hms;
 use crate::analysis::{fit_sweep, FitOptions};
 use crate::config::overrides::locate_path;
 use crate::error::ConfigError;
+use crate::runner::Level;
 use crate::sweep::{self, Overview, SpecError, Status, SweepMonitor, SweepOptions, SweepSpec};
 use indicatif::{ProgressBar, ProgressStyle};
 use miette::{miette, LabeledSpan, MietteDiagnostic, NamedSource, Report};

@@ -60,7 +60,10 @@ pub fn resumable(dotted: &str) -> bool {
 
 /// The dotted names of the keys a resumed run may change.
 pub fn resumable_keys() -> Vec<String> {
-    KEYS.iter().filter(|k| k.resumable).map(Key::dotted).collect()
+    KEYS.iter()
+        .filter(|k| k.resumable)
+        .map(Key::dotted)
+        .collect()
 }
 
 /// `"section" field.key [(resumable)]: "doc" [, v => condition on v, "allowed"];`
@@ -222,7 +225,10 @@ mod tests {
         declared.dedup();
         assert_eq!(declared.len(), n, "a key declared twice");
         in_config.sort();
-        assert_eq!(declared, in_config, "KEYS must declare every configuration value");
+        assert_eq!(
+            declared, in_config,
+            "KEYS must declare every configuration value"
+        );
     }
 
     #[test]

@@ -9,8 +9,8 @@
 
 use super::kernel::{evaluate_pairs, Measure, PairView};
 use super::law::ContactLaw;
-use crate::neighbour::pair::Pair;
 use crate::domain::LeesEdwardsBox;
+use crate::neighbour::pair::Pair;
 use crate::neighbour::NeighbourList;
 use crate::particles::{omega_from, Particles};
 use glam::DVec3;

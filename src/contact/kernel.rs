@@ -22,10 +22,10 @@
 
 use super::forces::{ContactSums, Predicted};
 use super::law::{ContactLanes, ContactLaw};
-use crate::neighbour::pair::{Pair, SLIDING, TOUCHING};
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::segment::closest_points4;
 use crate::lanes::{F4, M4, V4, W};
+use crate::neighbour::pair::{Pair, SLIDING, TOUCHING};
 use crate::particles::Particles;
 use glam::DVec3;
 

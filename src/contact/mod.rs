@@ -6,7 +6,7 @@ pub mod forces;
 pub mod kernel;
 pub mod law;
 
+pub use crate::neighbour::pair::Pair;
 pub use forces::{compute_forces, ContactSums};
 pub use kernel::Measure;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};
-pub use crate::neighbour::pair::Pair;

@@ -29,7 +29,6 @@ pub fn free_rotation(q: DQuat, e: DVec3, l: DVec3, inv_perp: f64, inv_diff: f64,
 
 pub use crate::particles::body_axis;
 
-
 /// Back onto the unit sphere. A product of unit quaternions is off by a few
 /// rounding errors, `|q|^2 = 1 + eps`; one Newton step for `1/sqrt(|q|^2)`,
 /// `q (3 - |q|^2) / 2`, leaves `O(eps^2)`, i.e. exactly unit to rounding,

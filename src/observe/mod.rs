@@ -16,9 +16,9 @@ pub mod surface;
 pub mod timeseries;
 pub mod velocity;
 
-pub use observers::Observers;
 /// The stress tensor is the step's own measurement (`sim::stress`).
 pub use crate::sim::stress;
+pub use observers::Observers;
 pub use stress::{kinetic_tensor, Tensor};
 pub use summary_json::Summary;
 pub use timeseries::{col, column, Row, Sample, Sampler, COLUMNS};

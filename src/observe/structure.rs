@@ -207,7 +207,12 @@ pub fn structure(sim: &Simulation, diameter: f64) -> (f64, f64) {
     let density = p.len() as f64 / sim.domain.volume();
     let r_cut = 1.1 * (NEIGHBOURS as f64 / (4.0 / 3.0 * std::f64::consts::PI * density)).cbrt();
     let q6 = averaged_q6(&p.pos, &sim.domain, r_cut);
-    let layers = layering(p.pos.iter().map(|x| x.y), sim.domain.ly, 0.6 * diameter, 1.5 * diameter);
+    let layers = layering(
+        p.pos.iter().map(|x| x.y),
+        sim.domain.ly,
+        0.6 * diameter,
+        1.5 * diameter,
+    );
     (q6, layers)
 }
 
@@ -310,7 +315,11 @@ mod tests {
             let o = oracle(r);
             for m in 0..=L {
                 let mag = (y[m].0 * y[m].0 + y[m].1 * y[m].1).sqrt();
-                assert!((mag - o[m]).abs() < 1e-12 * (1.0 + o[m]), "m = {m}: {mag} vs {}", o[m]);
+                assert!(
+                    (mag - o[m]).abs() < 1e-12 * (1.0 + o[m]),
+                    "m = {m}: {mag} vs {}",
+                    o[m]
+                );
             }
         }
     }
@@ -321,7 +330,10 @@ mod tests {
         for r in [DVec3::X, DVec3::new(0.3, -0.4, 0.8), DVec3::Z] {
             let y = harmonics(r, &norm);
             let total = power(&y);
-            assert!((total - 13.0 / (4.0 * std::f64::consts::PI)).abs() < 1e-12, "{total}");
+            assert!(
+                (total - 13.0 / (4.0 * std::f64::consts::PI)).abs() < 1e-12,
+                "{total}"
+            );
         }
         // Y_60 on the axis: sqrt(13 / 4 pi).
         let y = harmonics(DVec3::Z, &norm);
@@ -356,7 +368,9 @@ mod tests {
         let s = layering(pos.iter().map(|p| p.y), b.ly, 0.6, 1.5);
         assert!(s > 0.99, "{s}");
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(4);
-        let y: Vec<f64> = (0..pos.len()).map(|_| (rng.random::<f64>() - 0.5) * b.ly).collect();
+        let y: Vec<f64> = (0..pos.len())
+            .map(|_| (rng.random::<f64>() - 0.5) * b.ly)
+            .collect();
         let s = layering(y.iter().copied(), b.ly, 0.6, 1.5);
         assert!(s < 4.0 / (pos.len() as f64).sqrt(), "{s}");
     }
@@ -364,7 +378,9 @@ mod tests {
     #[test]
     fn verdict() {
         assert_eq!(ordered(0.15, 0.05, 1000), None);
-        assert!(ordered(0.4, 0.05, 1000).unwrap().contains("crystallised in"));
+        assert!(ordered(0.4, 0.05, 1000)
+            .unwrap()
+            .contains("crystallised in"));
         assert!(ordered(0.15, 0.6, 1000).unwrap().contains("layered in"));
         // 100 grains: layering up to 0.5 is noise.
         assert_eq!(ordered(0.15, 0.4, 100), None);

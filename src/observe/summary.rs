@@ -11,11 +11,11 @@
 
 use super::blocking::{mean_and_error, Estimate};
 use super::steady::{mser_truncation, BATCH, STEADY_COLUMNS};
-use super::timeseries::{col, column, Row, CLOCK_COLUMNS, COLUMNS};
-use crate::config::{Config, Transient};
 use super::summary_json::{
     ColumnSummary, DriftRecord, MuPrecision, PowerBalance, SteadyWindow, Stopped, Summary,
 };
+use super::timeseries::{col, column, Row, CLOCK_COLUMNS, COLUMNS};
+use crate::config::{Config, Transient};
 
 /// The steady window: first row, its strain, and how it was found.
 #[derive(Clone, Debug, PartialEq)]

@@ -296,7 +296,6 @@ fn write_surface(
     }))
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

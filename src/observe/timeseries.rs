@@ -29,10 +29,10 @@ use crate::config::Config;
 use crate::observe::contacts::contact_stats;
 use crate::observe::deformation::{local_rates, mean_std};
 use crate::observe::orientation::orientation;
-use crate::sim::stress::{add, Tensor};
 use crate::observe::structure::structure;
 use crate::observe::velocity::{fluctuations_by_id, mean_square};
 use crate::particles::shape::volume_equivalent_diameter;
+use crate::sim::stress::{add, Tensor};
 use crate::sim::Simulation;
 
 /// Declares the time-series columns once: the [`Sample`] struct (one field
@@ -120,7 +120,6 @@ columns!(
     q6,
     layering,
 );
-
 
 /// Columns that describe where a row is, not what was measured.
 pub const CLOCK_COLUMNS: &[&str] = &["step", "time", "strain"];

@@ -223,10 +223,7 @@ pub fn resume(
         return run_with(&config, dir, options, monitor);
     };
     for (path, why) in &loaded.skipped {
-        monitor.warn(&format!(
-            "skipping checkpoint {}: {why}",
-            path.display()
-        ));
+        monitor.warn(&format!("skipping checkpoint {}: {why}", path.display()));
     }
     let skipped: Vec<(u64, PathBuf)> = loaded.skipped.iter().map(|(p, _)| (0, p.clone())).collect();
     set_aside(&skipped, monitor)?;
@@ -673,13 +670,16 @@ fn drive(
     let drifts = summary::drift(summary::kept(&state.rows, &window));
     let mut summary = summary::averages(&state.rows, &window, &drifts);
     for d in &drifts {
-        monitor.message(Level::Drift, &format!(
-            "{} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
+        monitor.message(
+            Level::Drift,
+            &format!(
+                "{} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
              {:.4} +- {:.2e} in its second ({:.1} standard errors apart); it wanders on times \
              comparable to the run, so its error bar is too small: run longer \
              (`rodflow resume DIR --set run.strain=...`) or compare seeds",
-            d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
-        ));
+                d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
+            ),
+        );
     }
     let verdict = crate::observe::structure::ordered(
         summary.column("q6").mean.get(),

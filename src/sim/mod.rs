@@ -30,9 +30,9 @@ use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::integrate;
 use crate::neighbour::NeighbourList;
-use stress::{cauchy, kinetic_tensor, Tensor};
 use crate::particles::Particles;
 use serde::{Deserialize, Serialize};
+use stress::{cauchy, kinetic_tensor, Tensor};
 use timers::{Lap, StageTimers};
 
 /// Particles are re-sorted along a space-filling curve every this many

@@ -4,10 +4,10 @@
 use super::{
     disk, Active, Attempt, Context, PlannedRun, Record, Shared, Status, SweepMonitor, RECORD,
 };
+use crate::config::keys::resumable_keys;
 use crate::config::Config;
 use crate::error::RunError;
 use crate::io::{checkpoint, write_atomic};
-use crate::config::keys::resumable_keys;
 use crate::runner::{self, state::RunState, Level, Monitor, Options, Progress};
 use std::io::Write;
 use std::path::Path;
@@ -97,11 +97,8 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
             };
             let text = serde_json::to_string_pretty(&record).expect("json") + "\n";
             if let Err(e) = write_atomic(&dir.join(RECORD), text.as_bytes()) {
-                cx.monitor.message(
-                    &run.name,
-                    Level::Warning,
-                    &format!("writing {RECORD}: {e}"),
-                );
+                cx.monitor
+                    .message(&run.name, Level::Warning, &format!("writing {RECORD}: {e}"));
             }
         }
     }
@@ -222,14 +219,13 @@ fn execute(
         Ok(Ok(())) => (Status::Done, None),
         Ok(Err(RunError::Interrupted { .. })) => (Status::Interrupted, None),
         Ok(Err(e)) => (Status::Failed, Some(e.to_string())),
-        Err(panic) => {
-            let what = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown".into());
-            (Status::Failed, Some(format!("panic: {what}")))
-        }
+        Err(panic) => (
+            Status::Failed,
+            Some(format!(
+                "panic: {}",
+                crate::error::panic_message(panic.as_ref())
+            )),
+        ),
     };
     if let Some(e) = &error {
         monitor.message(Level::Failure, e);

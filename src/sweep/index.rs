@@ -102,7 +102,10 @@ pub fn write(
                 rec.push(num(s.power_balance.residual));
                 rec.push(num(s.power_balance.residual_stderr));
             }
-            None => rec.extend(std::iter::repeat_n(String::new(), 2 * quantities().count() + 6)),
+            None => rec.extend(std::iter::repeat_n(
+                String::new(),
+                2 * quantities().count() + 6,
+            )),
         }
         rec.push(error.clone().unwrap_or_default());
         w.write_record(&rec)?;

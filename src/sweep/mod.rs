@@ -40,8 +40,8 @@ pub mod work;
 pub use shard::Shard;
 pub use spec::{PlannedRun, SpecError, SweepSpec};
 
-use crate::runner::Level;
 use crate::io::write_atomic;
+use crate::runner::Level;
 use claim::{Claim, Claims, Worker};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
