@@ -4,7 +4,7 @@
 pub mod fit;
 
 use crate::io::write_atomic;
-use crate::sweep::index::{number, RunsTable};
+use crate::sweep::index::{RunRow, RunsTable};
 use fit::{fit_power_law, fit_power_law_fixed, Point, PowerLawFit};
 use serde::Serialize;
 use std::path::Path;
@@ -111,14 +111,13 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
         .into_iter()
         .filter(|p| p != INERTIAL_NUMBER)
         .collect();
-    type Row = std::collections::BTreeMap<String, String>;
     // Grouped by the values' text, so that non-numeric values (`true`,
     // `"auto"`) keep their groups apart.
-    let mut groups: Vec<(Vec<(String, String)>, Vec<&Row>)> = Vec::new();
+    let mut groups: Vec<(Vec<(String, String)>, Vec<&RunRow>)> = Vec::new();
     for row in table.done() {
         let key: Vec<(String, String)> = params
             .iter()
-            .map(|p| (p.clone(), row.get(p).cloned().unwrap_or_default()))
+            .map(|p| (p.clone(), row.params.get(p).cloned().unwrap_or_default()))
             .collect();
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, rows)) => rows.push(row),
@@ -147,9 +146,8 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
             let mut points: Vec<Point> = rows
                 .iter()
                 .filter_map(|r| {
-                    let x = number(r, INERTIAL_NUMBER)?;
-                    let y = number(r, q)?;
-                    let sigma = number(r, &format!("{q}_err"))?;
+                    let x = r.param(INERTIAL_NUMBER)?;
+                    let (y, sigma) = r.with_error(q)?;
                     (x >= options.i_min * (1.0 - 1e-9)
                         && x <= options.i_max * (1.0 + 1e-9)
                         && sigma > 0.0)

@@ -14,7 +14,7 @@ pub mod chart;
 pub mod run;
 
 use crate::analysis::{fit::PowerLawFit, fit_table, FitOptions, GroupFit, INERTIAL_NUMBER};
-use crate::sweep::index::{number, RunsTable};
+use crate::sweep::index::{RunRow, RunsTable};
 use chart::{level_set, ColourMap, Figure, Panel, Series};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -35,7 +35,7 @@ struct Run {
     alpha: f64,
     mup: f64,
     i: f64,
-    row: BTreeMap<String, String>,
+    row: RunRow,
 }
 
 struct Data {
@@ -88,8 +88,8 @@ impl Data {
 
     /// `(mean, stderr)` of a summary column.
     fn value(run: &Run, q: &str) -> Option<(f64, f64)> {
-        let y = number(&run.row, q)?;
-        Some((y, number(&run.row, &format!("{q}_err")).unwrap_or(f64::NAN)))
+        let m = run.row.measured(q)?;
+        Some((m.mean, m.err))
     }
 
     /// Points `(x, y, err)` of quantity `q` over the runs selected by `keep`,
@@ -338,7 +338,8 @@ fn regime_grid(d: &Data, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
             is.iter()
                 .map(|&i| {
                     d.find(alpha, m, i)
-                        .and_then(|r| number(&r.row, "collisional_fraction"))
+                        .and_then(|r| r.row.measured("collisional_fraction"))
+                        .map(|m| m.mean)
                         .unwrap_or(f64::NAN)
                 })
                 .collect()
@@ -782,10 +783,10 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
         .done()
         .filter_map(|row| {
             Some(Run {
-                name: row.get("run")?.clone(),
-                alpha: number(row, ALPHA)?,
-                mup: number(row, FRICTION)?,
-                i: number(row, INERTIAL_NUMBER)?,
+                name: row.run.clone(),
+                alpha: row.param(ALPHA)?,
+                mup: row.param(FRICTION)?,
+                i: row.param(INERTIAL_NUMBER)?,
                 row: row.clone(),
             })
         })
@@ -891,12 +892,27 @@ mod tests {
     use super::*;
 
     fn run(alpha: f64, mup: f64, i: f64, cf: f64) -> Run {
-        let mut row = BTreeMap::new();
-        row.insert("collisional_fraction".to_string(), cf.to_string());
-        row.insert("mu".to_string(), "0.3".to_string());
-        row.insert("mu_err".to_string(), "0.01".to_string());
+        let m = |mean, err| crate::sweep::index::Measured { mean, err };
+        let name = format!("a{alpha}_m{mup}_i{i}");
+        let row = RunRow {
+            run: name.clone(),
+            status: crate::sweep::Status::Done,
+            params: Default::default(),
+            quantities: [
+                ("collisional_fraction".to_string(), m(cf, f64::NAN)),
+                ("mu".to_string(), m(0.3, 0.01)),
+            ]
+            .into(),
+            steady_from_strain: None,
+            strain: None,
+            window_cut_at_half_the_run: None,
+            drift: Vec::new(),
+            power_balance_residual: None,
+            error: None,
+            seeds: 1,
+        };
         Run {
-            name: format!("a{alpha}_m{mup}_i{i}"),
+            name,
             alpha,
             mup,
             i,

@@ -114,11 +114,73 @@ pub fn write(
     write_atomic(&dir.join("runs.csv"), &bytes)
 }
 
-/// `runs.csv` read back: one map from column to text per run.
+/// A steady mean with its standard error (NaN where `runs.csv` has none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measured {
+    pub mean: f64,
+    pub err: f64,
+}
+
+/// One row of `runs.csv`, read back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRow {
+    pub run: String,
+    pub status: Status,
+    /// The parameter columns as written (numbers, booleans or text).
+    pub params: BTreeMap<String, String>,
+    /// Every quantity with a finite mean.
+    pub quantities: BTreeMap<String, Measured>,
+    pub steady_from_strain: Option<f64>,
+    pub strain: Option<f64>,
+    pub window_cut_at_half_the_run: Option<bool>,
+    /// The columns that drift within the steady window.
+    pub drift: Vec<String>,
+    pub power_balance_residual: Option<Measured>,
+    pub error: Option<String>,
+    /// Runs combined into this row ([`RunsTable::combine_seeds`]; 1 for a
+    /// single run).
+    pub seeds: usize,
+}
+
+impl RunRow {
+    /// A numeric parameter (missing, empty or not a number: `None`).
+    pub fn param(&self, key: &str) -> Option<f64> {
+        self.params
+            .get(key)
+            .and_then(|s| s.parse::<f64>().ok())
+            .filter(|x| x.is_finite())
+    }
+
+    /// A quantity's steady mean and error.
+    pub fn measured(&self, quantity: &str) -> Option<Measured> {
+        self.quantities.get(quantity).copied()
+    }
+
+    /// A quantity's mean and error, both finite.
+    pub fn with_error(&self, quantity: &str) -> Option<(f64, f64)> {
+        let m = self.measured(quantity)?;
+        m.err.is_finite().then_some((m.mean, m.err))
+    }
+}
+
+/// `runs.csv` read back.
 #[derive(Clone, Debug)]
 pub struct RunsTable {
-    pub header: Vec<String>,
-    pub rows: Vec<BTreeMap<String, String>>,
+    /// The parameter columns, in file order.
+    pub parameters: Vec<String>,
+    pub rows: Vec<RunRow>,
+}
+
+fn parse_status(text: &str) -> Option<Status> {
+    [
+        Status::Pending,
+        Status::Running,
+        Status::Done,
+        Status::Failed,
+        Status::Interrupted,
+    ]
+    .into_iter()
+    .find(|s| s.as_str() == text)
 }
 
 impl RunsTable {
@@ -137,36 +199,77 @@ impl RunsTable {
             .iter()
             .map(String::from)
             .collect();
-        let mut rows = Vec::new();
-        for rec in r.records() {
-            let rec = rec.map_err(|e| format!("reading {}: {e}", path.display()))?;
-            rows.push(
-                header
-                    .iter()
-                    .cloned()
-                    .zip(rec.iter().map(String::from))
-                    .collect(),
-            );
-        }
-        Ok(Self { header, rows })
-    }
-
-    /// Finished runs only.
-    pub fn done(&self) -> impl Iterator<Item = &BTreeMap<String, String>> {
-        self.rows
-            .iter()
-            .filter(|r| r.get("status").map(String::as_str) == Some("done"))
-    }
-
-    /// The parameter columns (between `status` and the first quantity).
-    pub fn parameters(&self) -> Vec<String> {
         let first = quantities().next().expect("columns");
-        self.header
+        let parameters: Vec<String> = header
             .iter()
             .skip(2)
             .take_while(|c| c.as_str() != first)
             .cloned()
-            .collect()
+            .collect();
+        let mut rows = Vec::new();
+        for (k, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| format!("reading {}: {e}", path.display()))?;
+            let cell = |name: &str| {
+                header
+                    .iter()
+                    .position(|h| h == name)
+                    .and_then(|i| rec.get(i))
+                    .filter(|v| !v.is_empty())
+            };
+            let num = |name: &str| {
+                cell(name)
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .filter(|x| x.is_finite())
+            };
+            let status = cell("status").unwrap_or_default();
+            let status = parse_status(status).ok_or_else(|| {
+                format!(
+                    "{}, row {}: status `{status}` is not one of pending, running, done, failed, interrupted",
+                    path.display(),
+                    k + 2
+                )
+            })?;
+            let quantities = quantities()
+                .filter_map(|q| {
+                    let mean = num(q)?;
+                    let err = num(&format!("{q}_err")).unwrap_or(f64::NAN);
+                    Some((q.to_string(), Measured { mean, err }))
+                })
+                .collect();
+            rows.push(RunRow {
+                run: cell("run").unwrap_or_default().to_string(),
+                status,
+                params: parameters
+                    .iter()
+                    .map(|p| (p.clone(), cell(p).unwrap_or_default().to_string()))
+                    .collect(),
+                quantities,
+                steady_from_strain: num("steady_from_strain"),
+                strain: num("strain"),
+                window_cut_at_half_the_run: cell("window_cut_at_half_the_run")
+                    .and_then(|v| v.parse().ok()),
+                drift: cell("drift")
+                    .map(|d| d.split(';').map(String::from).collect())
+                    .unwrap_or_default(),
+                power_balance_residual: num("power_balance_residual").map(|mean| Measured {
+                    mean,
+                    err: num("power_balance_residual_err").unwrap_or(f64::NAN),
+                }),
+                error: cell("error").map(String::from),
+                seeds: num("seeds").map_or(1, |n| n as usize),
+            });
+        }
+        Ok(Self { parameters, rows })
+    }
+
+    /// Finished runs only.
+    pub fn done(&self) -> impl Iterator<Item = &RunRow> {
+        self.rows.iter().filter(|r| r.status == Status::Done)
+    }
+
+    /// The parameter columns.
+    pub fn parameters(&self) -> Vec<String> {
+        self.parameters.clone()
     }
 }
 
@@ -180,87 +283,67 @@ impl RunsTable {
     /// larger of the seeds' errors combined (`sqrt(sum e^2) / n`) and the
     /// scatter of their means (`sd / sqrt(n)`), so that neither stated
     /// errors that are too small nor a lucky agreement of few seeds hides
-    /// the other. The seed column is dropped, a `seeds` column (their
-    /// number) appended; `run` is the first seed's run (whose distribution
-    /// files the figures show). Without a seed column: the finished runs.
+    /// the other. The seed parameter is dropped and `seeds` counts them;
+    /// `run` is the first seed's run (whose distribution files the figures
+    /// show). Without a seed parameter: the finished runs.
     pub fn combine_seeds(&self) -> RunsTable {
-        let params = self.parameters();
-        let done: Vec<&BTreeMap<String, String>> = self.done().collect();
-        if !params.iter().any(|p| p == SEED) {
+        let done: Vec<&RunRow> = self.done().collect();
+        if !self.parameters.iter().any(|p| p == SEED) {
             return RunsTable {
-                header: self.header.clone(),
+                parameters: self.parameters.clone(),
                 rows: done.into_iter().cloned().collect(),
             };
         }
-        let others: Vec<&String> = params.iter().filter(|p| *p != SEED).collect();
-        let mut groups: Vec<(Vec<String>, Vec<&BTreeMap<String, String>>)> = Vec::new();
+        let others: Vec<&String> = self.parameters.iter().filter(|p| *p != SEED).collect();
+        let mut groups: Vec<(Vec<String>, Vec<&RunRow>)> = Vec::new();
         for row in done {
             let key: Vec<String> = others
                 .iter()
-                .map(|p| row.get(*p).cloned().unwrap_or_default())
+                .map(|p| row.params.get(*p).cloned().unwrap_or_default())
                 .collect();
             match groups.iter_mut().find(|(k, _)| *k == key) {
                 Some((_, rows)) => rows.push(row),
                 None => groups.push((key, vec![row])),
             }
         }
-        let mut header: Vec<String> = self.header.iter().filter(|c| *c != SEED).cloned().collect();
-        header.push("seeds".into());
         let rows = groups
             .into_iter()
             .map(|(_, rows)| {
                 let mut out = rows[0].clone();
-                out.remove(SEED);
+                out.params.remove(SEED);
+                out.quantities.clear();
                 let n = rows.len() as f64;
                 for q in quantities() {
-                    let err_key = format!("{q}_err");
-                    let values: Vec<(f64, f64)> = rows
-                        .iter()
-                        .filter_map(|r| {
-                            Some((number(r, q)?, number(r, &err_key).unwrap_or(f64::NAN)))
-                        })
-                        .collect();
+                    let values: Vec<Measured> = rows.iter().filter_map(|r| r.measured(q)).collect();
                     if values.len() != rows.len() {
                         continue;
                     }
-                    let mean = values.iter().map(|v| v.0).sum::<f64>() / n;
-                    let stated = values.iter().map(|v| v.1 * v.1).sum::<f64>().sqrt() / n;
+                    let mean = values.iter().map(|v| v.mean).sum::<f64>() / n;
+                    let stated = values.iter().map(|v| v.err * v.err).sum::<f64>().sqrt() / n;
                     let scatter = if values.len() > 1 {
-                        (values.iter().map(|v| (v.0 - mean).powi(2)).sum::<f64>() / (n - 1.0))
+                        (values.iter().map(|v| (v.mean - mean).powi(2)).sum::<f64>() / (n - 1.0))
                             .sqrt()
                             / n.sqrt()
                     } else {
                         f64::NAN
                     };
-                    out.insert(q.to_string(), mean.to_string());
                     let err = match (stated.is_finite(), scatter.is_finite()) {
                         (true, true) => stated.max(scatter),
                         (true, false) => stated,
                         (false, true) => scatter,
                         (false, false) => f64::NAN,
                     };
-                    out.insert(
-                        err_key,
-                        if err.is_finite() {
-                            err.to_string()
-                        } else {
-                            String::new()
-                        },
-                    );
+                    out.quantities.insert(q.to_string(), Measured { mean, err });
                 }
-                out.insert("seeds".into(), rows.len().to_string());
+                out.seeds = rows.len();
                 out
             })
             .collect();
-        RunsTable { header, rows }
+        RunsTable {
+            parameters: others.into_iter().cloned().collect(),
+            rows,
+        }
     }
-}
-
-/// A column of a row as a number (missing or empty: `None`).
-pub fn number(row: &BTreeMap<String, String>, key: &str) -> Option<f64> {
-    row.get(key)
-        .and_then(|s| s.parse::<f64>().ok())
-        .filter(|x| x.is_finite())
 }
 
 #[cfg(test)]
@@ -268,25 +351,37 @@ mod tests {
     use super::*;
 
     fn table(rows: &[(&str, &str, &str, f64, f64)]) -> RunsTable {
-        let header: Vec<String> = ["run", "status", "shear.inertial_number", SEED]
-            .iter()
-            .map(|s| s.to_string())
-            .chain(quantities().flat_map(|q| [q.to_string(), format!("{q}_err")]))
-            .collect();
         let rows = rows
             .iter()
-            .map(|(run, status, seed, mu, err)| {
-                let mut r = BTreeMap::new();
-                r.insert("run".to_string(), run.to_string());
-                r.insert("status".to_string(), status.to_string());
-                r.insert("shear.inertial_number".to_string(), "0.1".to_string());
-                r.insert(SEED.to_string(), seed.to_string());
-                r.insert("mu".to_string(), mu.to_string());
-                r.insert("mu_err".to_string(), err.to_string());
-                r
+            .map(|(run, status, seed, mu, err)| RunRow {
+                run: run.to_string(),
+                status: parse_status(status).unwrap(),
+                params: [
+                    ("shear.inertial_number".to_string(), "0.1".to_string()),
+                    (SEED.to_string(), seed.to_string()),
+                ]
+                .into(),
+                quantities: [(
+                    "mu".to_string(),
+                    Measured {
+                        mean: *mu,
+                        err: *err,
+                    },
+                )]
+                .into(),
+                steady_from_strain: None,
+                strain: None,
+                window_cut_at_half_the_run: None,
+                drift: Vec::new(),
+                power_balance_residual: None,
+                error: None,
+                seeds: 1,
             })
             .collect();
-        RunsTable { header, rows }
+        RunsTable {
+            parameters: vec!["shear.inertial_number".into(), SEED.into()],
+            rows,
+        }
     }
 
     #[test]
@@ -302,16 +397,17 @@ mod tests {
         assert_eq!(c.rows.len(), 1);
         assert!(!c.parameters().contains(&SEED.to_string()));
         let r = &c.rows[0];
-        assert_eq!(r["run"], "a_seed1");
-        assert_eq!(r["seeds"], "2");
-        assert!((number(r, "mu").unwrap() - 0.42).abs() < 1e-12);
-        assert!((number(r, "mu_err").unwrap() - 0.02).abs() < 1e-12);
+        assert_eq!(r.run, "a_seed1");
+        assert_eq!(r.seeds, 2);
+        let mu = r.measured("mu").unwrap();
+        assert!((mu.mean - 0.42).abs() < 1e-12);
+        assert!((mu.err - 0.02).abs() < 1e-12);
         // Seeds that agree better than their errors keep the stated error.
         let t = table(&[
             ("b1", "done", "1", 0.42, 0.01),
             ("b2", "done", "2", 0.4201, 0.01),
         ]);
         let r = &t.combine_seeds().rows[0];
-        assert!((number(r, "mu_err").unwrap() - 0.01 / 2f64.sqrt()).abs() < 1e-12);
+        assert!((r.measured("mu").unwrap().err - 0.01 / 2f64.sqrt()).abs() < 1e-12);
     }
 }

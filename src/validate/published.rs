@@ -8,7 +8,7 @@
 
 use super::Check;
 use crate::analysis::{fit_table, FitOptions, GroupFit};
-use crate::sweep::index::{number, RunsTable};
+use crate::sweep::index::RunsTable;
 use std::path::Path;
 
 const ALPHA: &str = "particles.aspect_ratio";
@@ -97,15 +97,12 @@ impl Fits {
             .table
             .done()
             .filter(|r| {
-                same(number(r, ALPHA).unwrap_or(1.0), alpha)
-                    && number(r, FRICTION).is_some_and(|m| same(m, mu_p))
+                same(r.param(ALPHA).unwrap_or(1.0), alpha)
+                    && r.param(FRICTION).is_some_and(|m| same(m, mu_p))
             })
             .filter_map(|r| {
-                Some((
-                    number(r, INERTIAL)?,
-                    number(r, quantity)?,
-                    number(r, &format!("{quantity}_err"))?,
-                ))
+                let (mean, err) = r.with_error(quantity)?;
+                Some((r.param(INERTIAL)?, mean, err))
             })
             .collect();
         v.sort_by(|a, b| a.0.total_cmp(&b.0));
