@@ -19,6 +19,31 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 /// Lanes per group.
 pub const W: usize = 4;
 
+/// `if a < b { a } else { b }`: the smaller value, as one compare and
+/// select. Unlike `f64::min` it has no rule for NaN (it returns `b`) or
+/// for the sign of equal zeros, which lets LLVM keep four lanes in one
+/// `vminpd` on AVX2 (`f64::min`'s NaN rule cost a compare-unordered, a
+/// blend, and two 128-bit halves: the kernel ran 4-10 % faster without
+/// it). The scalar formulas the lanes must match use it too.
+#[inline(always)]
+pub fn min1(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `if a > b { a } else { b }`: the larger value (see [`min1`]).
+#[inline(always)]
+pub fn max1(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 /// Four `f64` lanes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
@@ -68,16 +93,16 @@ impl F4 {
         F4(map(self.0, f64::abs))
     }
 
-    /// `f64::min` per lane.
+    /// [`min1`] per lane.
     #[inline(always)]
     pub fn min(self, o: Self) -> Self {
-        F4(zip(self.0, o.0, f64::min))
+        F4(zip(self.0, o.0, min1))
     }
 
-    /// `f64::max` per lane.
+    /// [`max1`] per lane.
     #[inline(always)]
     pub fn max(self, o: Self) -> Self {
-        F4(zip(self.0, o.0, f64::max))
+        F4(zip(self.0, o.0, max1))
     }
 
     #[inline(always)]

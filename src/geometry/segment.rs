@@ -14,7 +14,7 @@
 //!    from it and clamped, and `s` recomputed from the clamped `t` (exact for
 //!    this convex quadratic on a rectangle).
 
-use crate::lanes::{F4, M4, V4};
+use crate::lanes::{max1, min1, F4, M4, V4};
 use glam::DVec3;
 
 /// Below this value of `1 - (e1.e2)^2` (angle ~1e-4 rad) segments are
@@ -31,7 +31,7 @@ pub struct ClosestPoints {
 
 #[inline]
 fn clamp(x: f64, h: f64) -> f64 {
-    x.max(-h).min(h)
+    min1(max1(x, -h), h)
 }
 
 /// Closest points of segment 1 (`c1`, unit `e1`, half length `h1`) and
@@ -57,8 +57,8 @@ pub fn closest_points(r: DVec3, e1: DVec3, h1: f64, e2: DVec3, h2: f64) -> Close
     let denom = 1.0 - b * b;
     if denom < PARALLEL_EPS {
         // Segment 2 covers s in [-d - h2, -d + h2] on the axis of segment 1.
-        let lo = (-d - h2).max(-h1);
-        let hi = (-d + h2).min(h1);
+        let lo = max1(-d - h2, -h1);
+        let hi = min1(-d + h2, h1);
         let s = if lo <= hi {
             0.5 * (lo + hi)
         } else if -d > 0.0 {
