@@ -24,6 +24,7 @@ use rodflow::error::{ConfigError as EngineConfigError, RunError as EngineRunErro
 use rodflow::observe::{Sampler, COLUMNS};
 use rodflow::prepare::{self, Compressor};
 use rodflow::runner::{self, Level, Monitor, Options, Progress};
+use rodflow::sweep::status::hms;
 use rodflow::sweep::{self, SweepMonitor, SweepOptions, SweepSpec};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -433,14 +434,6 @@ impl Printer {
         self.last = Some(now);
         true
     }
-}
-
-fn hms(seconds: f64) -> String {
-    if !seconds.is_finite() {
-        return "?".into();
-    }
-    let s = seconds.round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
 impl Monitor for Printer {

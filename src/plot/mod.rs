@@ -895,21 +895,12 @@ mod tests {
         let m = |mean, err| crate::sweep::index::Measured { mean, err };
         let name = format!("a{alpha}_m{mup}_i{i}");
         let row = RunRow {
-            run: name.clone(),
-            status: crate::sweep::Status::Done,
-            params: Default::default(),
             quantities: [
                 ("collisional_fraction".to_string(), m(cf, f64::NAN)),
                 ("mu".to_string(), m(0.3, 0.01)),
             ]
             .into(),
-            steady_from_strain: None,
-            strain: None,
-            window_cut_at_half_the_run: None,
-            drift: Vec::new(),
-            power_balance_residual: None,
-            error: None,
-            seeds: 1,
+            ..RunRow::new(&name, crate::sweep::Status::Done)
         };
         Run {
             name,

@@ -143,6 +143,23 @@ pub struct RunRow {
 }
 
 impl RunRow {
+    /// A row with no parameters, quantities or window (to be filled in).
+    pub fn new(run: &str, status: Status) -> Self {
+        RunRow {
+            run: run.to_string(),
+            status,
+            params: BTreeMap::new(),
+            quantities: BTreeMap::new(),
+            steady_from_strain: None,
+            strain: None,
+            window_cut_at_half_the_run: None,
+            drift: Vec::new(),
+            power_balance_residual: None,
+            error: None,
+            seeds: 1,
+        }
+    }
+
     /// A numeric parameter (missing, empty or not a number: `None`).
     pub fn param(&self, key: &str) -> Option<f64> {
         self.params
@@ -206,14 +223,18 @@ impl RunsTable {
             .take_while(|c| c.as_str() != first)
             .cloned()
             .collect();
+        let column: std::collections::HashMap<&str, usize> = header
+            .iter()
+            .enumerate()
+            .map(|(i, h)| (h.as_str(), i))
+            .collect();
         let mut rows = Vec::new();
         for (k, rec) in r.records().enumerate() {
             let rec = rec.map_err(|e| format!("reading {}: {e}", path.display()))?;
             let cell = |name: &str| {
-                header
-                    .iter()
-                    .position(|h| h == name)
-                    .and_then(|i| rec.get(i))
+                column
+                    .get(name)
+                    .and_then(|&i| rec.get(i))
                     .filter(|v| !v.is_empty())
             };
             let num = |name: &str| {
@@ -354,8 +375,6 @@ mod tests {
         let rows = rows
             .iter()
             .map(|(run, status, seed, mu, err)| RunRow {
-                run: run.to_string(),
-                status: parse_status(status).unwrap(),
                 params: [
                     ("shear.inertial_number".to_string(), "0.1".to_string()),
                     (SEED.to_string(), seed.to_string()),
@@ -369,13 +388,7 @@ mod tests {
                     },
                 )]
                 .into(),
-                steady_from_strain: None,
-                strain: None,
-                window_cut_at_half_the_run: None,
-                drift: Vec::new(),
-                power_balance_residual: None,
-                error: None,
-                seeds: 1,
+                ..RunRow::new(run, parse_status(status).unwrap())
             })
             .collect();
         RunsTable {
