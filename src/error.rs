@@ -138,6 +138,64 @@ fn blow_up_text(
     }
 }
 
+/// A boxed source error (a CSV, JSON, I/O or drawing backend's error).
+pub type Source = Box<dyn std::error::Error + Send + Sync>;
+
+/// Reading or writing the files a run or a sweep leaves (`runs.csv`,
+/// `plan.json`, `fits.csv`, figures): the path, what went wrong and, where
+/// it helps, what the user probably meant.
+#[derive(Debug, Error)]
+pub enum DataError {
+    /// A file that is missing or unreadable, or whose format is broken.
+    #[error("reading {}: {source}{}", .path.display(), hint_text(.hint))]
+    Read {
+        path: PathBuf,
+        source: Source,
+        /// A guess at the mistake, e.g. "is DIR a sweep directory?".
+        hint: Option<String>,
+    },
+    /// A value of a file that is not one the reader knows.
+    #[error("{}, row {row}: {message}", .path.display())]
+    Value {
+        path: PathBuf,
+        /// 1-based, counting the header.
+        row: usize,
+        message: String,
+    },
+    /// A directory without the files a command needs.
+    #[error("{}: {message}", .dir.display())]
+    Missing { dir: PathBuf, message: String },
+    /// A file or directory that could not be written.
+    #[error("writing {}: {source}", .path.display())]
+    Write { path: PathBuf, source: Source },
+    /// A figure the drawing backend failed on.
+    #[error("drawing {}: {message}", .path.display())]
+    Draw { path: PathBuf, message: String },
+}
+
+impl DataError {
+    /// `map_err(DataError::read(path))`: reading `path` failed.
+    pub fn read<E: Into<Source>>(path: &Path) -> impl FnOnce(E) -> Self + '_ {
+        move |e| DataError::Read {
+            path: path.to_path_buf(),
+            source: e.into(),
+            hint: None,
+        }
+    }
+
+    /// `map_err(DataError::write(path))`: writing `path` failed.
+    pub fn write<E: Into<Source>>(path: &Path) -> impl FnOnce(E) -> Self + '_ {
+        move |e| DataError::Write {
+            path: path.to_path_buf(),
+            source: e.into(),
+        }
+    }
+}
+
+fn hint_text(hint: &Option<String>) -> String {
+    hint.as_ref().map(|h| format!(" ({h})")).unwrap_or_default()
+}
+
 /// The message of a caught panic (`std::panic::catch_unwind`, a joined
 /// thread): its `String` or `&str` payload, else "unknown".
 pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {

@@ -104,6 +104,27 @@ fn run_error(e: EngineRunError) -> PyErr {
     }
 }
 
+/// A result file that is missing raises `FileNotFoundError`; any other
+/// problem with one, `rodflow.RunError`.
+fn data_error(e: rodflow::error::DataError) -> PyErr {
+    use rodflow::error::DataError;
+    let missing = match &e {
+        DataError::Read { source, .. } => source
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
+            || source
+                .downcast_ref::<csv::Error>()
+                .is_some_and(|c| matches!(c.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound)),
+        DataError::Missing { .. } => true,
+        _ => false,
+    };
+    if missing {
+        pyo3::exceptions::PyFileNotFoundError::new_err(e.to_string())
+    } else {
+        RunError::new_err(e.to_string())
+    }
+}
+
 // ---------------------------------------------------------- TOML <-> Python
 
 fn to_toml(obj: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
@@ -627,7 +648,7 @@ fn run_sweep(
 /// (`fits.csv`); returns the path of the file.
 #[pyfunction]
 fn fit(dir: PathBuf) -> PyResult<String> {
-    rodflow::analysis::fit_sweep(&dir, &Default::default()).map_err(RunError::new_err)?;
+    rodflow::analysis::fit_sweep(&dir, &Default::default()).map_err(data_error)?;
     Ok(dir.join("fits.csv").display().to_string())
 }
 

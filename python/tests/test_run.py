@@ -180,3 +180,9 @@ def test_sweep_and_only(tmp_path):
     assert (tmp_path / "s" / "runs.csv").exists()
     with pytest.raises(rodflow.ConfigError, match="only"):
         rodflow.sweep(spec, out=tmp_path / "s", only="contact.restitution=0.5", quiet=True)
+    # Fitted from the files, as `rodflow fit` does; a directory that is no
+    # sweep says which file it looked for.
+    fits = rodflow.fit(tmp_path / "s")
+    assert "quantity" in fits.columns and (tmp_path / "s" / "fits.csv").exists()
+    with pytest.raises(FileNotFoundError, match="runs.csv.*a sweep directory"):
+        rodflow.fit(tmp_path)

@@ -3,6 +3,7 @@
 
 pub mod fit;
 
+use crate::error::DataError;
 use crate::io::write_atomic;
 use crate::sweep::index::{RunRow, RunsTable};
 use fit::{fit_power_law, fit_power_law_fixed, Point, PowerLawFit};
@@ -187,7 +188,7 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
 }
 
 /// Fit the sweep in `dir` and write `dir/fits.csv` and `dir/fits.json`.
-pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, String> {
+pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, DataError> {
     let table = RunsTable::read(dir)?.combine_seeds();
     let fits = fit_table(&table, options);
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -217,8 +218,9 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
         ]
         .map(String::from),
     );
-    let csv_err = |e: csv::Error| e.to_string();
-    w.write_record(&header).map_err(csv_err)?;
+    let csv_path = dir.join("fits.csv");
+    w.write_record(&header)
+        .map_err(DataError::write(&csv_path))?;
     for f in &fits {
         let mut rec: Vec<String> = f.labels.iter().map(|(_, v)| v.clone()).collect();
         rec.push(f.quantity.clone());
@@ -276,10 +278,12 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
                 rec.push(f.reason.clone().unwrap_or_default());
             }
         }
-        w.write_record(&rec).map_err(csv_err)?;
+        w.write_record(&rec).map_err(DataError::write(&csv_path))?;
     }
-    let bytes = w.into_inner().map_err(|e| e.to_string())?;
-    write_atomic(&dir.join("fits.csv"), &bytes).map_err(|e| format!("writing fits.csv: {e}"))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| DataError::write(&csv_path)(e.to_string()))?;
+    write_atomic(&csv_path, &bytes).map_err(DataError::write(&csv_path))?;
     let json = serde_json::json!({
         "model": "X(I) = X_c + X_1 I^beta, weighted by 1/stderr^2 of the steady-state means",
         "I_range": [options.i_min, options.i_max],
@@ -288,8 +292,8 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Stri
         "fits": fits,
     });
     let text = serde_json::to_string_pretty(&json).expect("json") + "\n";
-    write_atomic(&dir.join("fits.json"), text.as_bytes())
-        .map_err(|e| format!("writing fits.json: {e}"))?;
+    let json_path = dir.join("fits.json");
+    write_atomic(&json_path, text.as_bytes()).map_err(DataError::write(&json_path))?;
     Ok(fits)
 }
 

@@ -5,6 +5,7 @@
 //! Log axes are drawn as linear axes of `log10` of the data with tick
 //! labels showing the values.
 
+use crate::error::DataError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -219,7 +220,7 @@ pub fn register_font() {
 }
 
 /// Write `stem.png` and `stem.svg`.
-pub fn save(figure: &Figure, stem: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn save(figure: &Figure, stem: &Path) -> Result<Vec<PathBuf>, DataError> {
     register_font();
     let rows = figure.panels.len().div_ceil(figure.columns.max(1));
     let cols = figure.columns.min(figure.panels.len()).max(1);
@@ -241,18 +242,24 @@ pub fn save(figure: &Figure, stem: &Path) -> Result<Vec<PathBuf>, String> {
     let tmp_svg = named(".tmp.svg");
     {
         let root = BitMapBackend::new(&tmp_png, size).into_drawing_area();
-        draw(&root, figure, rows, cols)?;
-        root.present()
-            .map_err(|e| format!("{}: {e}", png.display()))?;
+        let failed = |message: String| DataError::Draw {
+            path: png.clone(),
+            message,
+        };
+        draw(&root, figure, rows, cols).map_err(failed)?;
+        root.present().map_err(|e| failed(e.to_string()))?;
     }
     {
         let root = SVGBackend::new(&tmp_svg, size).into_drawing_area();
-        draw(&root, figure, rows, cols)?;
-        root.present()
-            .map_err(|e| format!("{}: {e}", svg.display()))?;
+        let failed = |message: String| DataError::Draw {
+            path: svg.clone(),
+            message,
+        };
+        draw(&root, figure, rows, cols).map_err(failed)?;
+        root.present().map_err(|e| failed(e.to_string()))?;
     }
     for (tmp, path) in [(&tmp_png, &png), (&tmp_svg, &svg)] {
-        std::fs::rename(tmp, path).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::rename(tmp, path).map_err(DataError::write(path))?;
     }
     Ok(vec![png, svg])
 }

@@ -14,6 +14,7 @@ pub mod chart;
 pub mod run;
 
 use crate::analysis::{fit::PowerLawFit, fit_table, FitOptions, GroupFit, INERTIAL_NUMBER};
+use crate::error::DataError;
 use crate::sweep::index::{RunRow, RunsTable};
 use chart::{level_set, ColourMap, Figure, Panel, Series};
 use std::collections::BTreeMap;
@@ -741,7 +742,7 @@ fn save_figures(
     figures: Vec<Planned>,
     (panel_why, figure_why): (&str, &str),
     report: &mut PlotReport,
-) -> Result<(), String> {
+) -> Result<(), DataError> {
     for (name, title, panels, columns, size) in figures {
         let (keep, drop): (Vec<Panel>, Vec<Panel>) = panels.into_iter().partition(Panel::has_data);
         for p in &drop {
@@ -770,7 +771,7 @@ fn save_figures(
 }
 
 /// Draw every figure the sweep in `dir` has data for into `dir/figures`.
-pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String> {
+pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, DataError> {
     let table = RunsTable::read(dir)?.combine_seeds();
     let mut fit_options = options.clone();
     for q in ["mu", "N1_over_p", "N2_over_p", "phi", "z"] {
@@ -801,10 +802,10 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
         ));
     }
     if runs.is_empty() {
-        return Err(format!(
-            "{} has no finished run in runs.csv: nothing to plot",
-            dir.display()
-        ));
+        return Err(DataError::Missing {
+            dir: dir.to_path_buf(),
+            message: "no finished run in runs.csv: nothing to plot".into(),
+        });
     }
     let data = Data {
         dir: dir.to_path_buf(),
@@ -812,7 +813,7 @@ pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, String
         fits,
     };
     let out = dir.join("figures");
-    std::fs::create_dir_all(&out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(DataError::write(&out))?;
     let alphas = data.alphas();
     let mut figures: Vec<Planned> = vec![
         (

@@ -15,6 +15,7 @@
 
 use super::chart::{ColourMap, Panel, Series};
 use super::{column_of, read_table, save_figures, surface_cells_of, Planned, PlotReport};
+use crate::error::DataError;
 use std::path::Path;
 
 /// The steady window and means of `summary.json` (what the figures need).
@@ -92,21 +93,22 @@ fn lines(path: &Path, x: &str, ys: &[(&str, &str)], positive: bool) -> Vec<Serie
 }
 
 /// Draw the figures of the run in `dir` into `dir/figures`.
-pub fn plot_run(dir: &Path) -> Result<PlotReport, String> {
+pub fn plot_run(dir: &Path) -> Result<PlotReport, DataError> {
+    let missing = |message: &str| DataError::Missing {
+        dir: dir.to_path_buf(),
+        message: message.to_string(),
+    };
     let ts = read_table(&dir.join("timeseries.csv")).ok_or_else(|| {
-        format!(
-            "{} has no timeseries.csv with rows: is it a run directory (or a sweep, with runs.csv)?",
-            dir.display()
-        )
+        missing("no timeseries.csv with rows: is it a run directory (or a sweep, with runs.csv)?")
     })?;
     let summary = Summary::read(dir);
     let config = std::fs::read_to_string(dir.join("config.toml"))
         .ok()
         .and_then(|t| crate::Config::from_toml(&t).ok())
-        .ok_or_else(|| format!("{}: no readable config.toml", dir.display()))?;
+        .ok_or_else(|| missing("no readable config.toml"))?;
     let (p_y, alpha) = (config.shear.pressure, config.particles.aspect_ratio);
     let out = dir.join("figures");
-    std::fs::create_dir_all(&out).map_err(|e| format!("creating {}: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(DataError::write(&out))?;
 
     let columns = [
         ("mu", "μ = σxy/p", 1.0),

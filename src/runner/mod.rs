@@ -13,18 +13,19 @@
 //! cut back to the checkpoint's length, so the files of an interrupted and
 //! resumed run are byte-identical to those of an uninterrupted one.
 
+mod finish;
+pub mod operations;
 pub mod state;
 
 use crate::config::{keys, overrides, template, Config};
 use crate::contact::Measure;
 use crate::error::{ConfigError, RunError};
 use crate::io::checkpoint;
-use crate::io::gsd::GsdWriter;
-use crate::io::{trajectory, write_atomic};
-use crate::observe::summary_json::{RunRecord, Session};
-use crate::observe::{col, summary, Observers, Row, Sampler, Summary, COLUMNS};
+use crate::io::write_atomic;
+use crate::observe::{summary, Observers, Row, Sampler, Summary};
 use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
+use operations::{Context, Operations};
 use state::{Phase, RunState, Schedule};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -157,8 +158,7 @@ pub fn run_with(
             trajectory: None,
             steps: 0,
         };
-        let files = Files::create(out)?;
-        drive(state, out, files, None, options, threads, monitor)
+        drive(state, out, None, options, threads, monitor)
     })
 }
 
@@ -277,15 +277,10 @@ pub fn resume(
         }
         write_config(dir, &config)?;
         announce(monitor, &config, threads);
-        let files = Files::restore(dir, &state, monitor)?;
-        if files.trajectory.is_none() {
-            // Not restored: the next frame starts a new file.
-            state.trajectory = None;
-        }
         // A changed configuration is saved at once (no checkpoint argument
         // makes `drive` write one), so a kill cannot undo it.
         let last = (!changed).then(|| loaded.path.clone());
-        drive(state, dir, files, last, options, threads, monitor)
+        drive(state, dir, last, options, threads, monitor)
     })
 }
 
@@ -421,105 +416,9 @@ fn announce(monitor: &mut dyn Monitor, config: &Config, threads: usize) {
     }
 }
 
-/// The open output files of a run.
-struct Files {
-    timeseries: csv::Writer<std::io::BufWriter<std::fs::File>>,
-    timeseries_path: PathBuf,
-    trajectory: Option<GsdWriter>,
-}
-
-impl Files {
-    fn create(out: &Path) -> Result<Self, RunError> {
-        Self::open_timeseries(out, &[])
-    }
-
-    /// Reopen the files of `state`: the time series rewritten from its
-    /// rows, the trajectory cut back to its length.
-    fn restore(dir: &Path, state: &RunState, monitor: &mut dyn Monitor) -> Result<Self, RunError> {
-        let mut files = Self::open_timeseries(dir, &state.rows)?;
-        if let Some(gsd) = &state.trajectory {
-            let path = dir.join("trajectory.gsd");
-            match GsdWriter::restore(&path, gsd.clone()) {
-                Ok(w) => files.trajectory = Some(w),
-                Err(e) => {
-                    monitor.warn(&format!(
-                        "cannot restore {} ({e}); starting a new trajectory",
-                        path.display()
-                    ));
-                }
-            }
-        }
-        Ok(files)
-    }
-
-    fn open_timeseries(out: &Path, rows: &[Row]) -> Result<Self, RunError> {
-        let path = out.join("timeseries.csv");
-        let io = |what: &str| RunError::io(format!("{what} {}", path.display()));
-        let mut text = csv::Writer::from_writer(Vec::new());
-        text.write_record(COLUMNS).expect("in memory");
-        for row in rows {
-            text.write_record(row.iter().map(|v| v.to_string()))
-                .expect("in memory");
-        }
-        let bytes = text.into_inner().expect("in memory");
-        write_atomic(&path, &bytes).map_err(io("writing"))?;
-        let file = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .map_err(io("opening"))?;
-        Ok(Files {
-            timeseries: csv::Writer::from_writer(std::io::BufWriter::new(file)),
-            timeseries_path: path,
-            trajectory: None,
-        })
-    }
-
-    fn write_row(&mut self, row: &Row) -> Result<(), RunError> {
-        let path = &self.timeseries_path;
-        self.timeseries
-            .write_record(row.iter().map(|v| v.to_string()))
-            .map_err(|e| RunError::Io {
-                context: format!("writing {}", path.display()),
-                source: e.into(),
-            })?;
-        self.timeseries
-            .flush()
-            .map_err(RunError::io(format!("writing {}", path.display())))
-    }
-
-    fn write_frame(&mut self, out: &Path, state: &mut RunState) -> Result<(), RunError> {
-        let path = out.join("trajectory.gsd");
-        let io = RunError::io(format!("writing {}", path.display()));
-        let first = self.trajectory.is_none();
-        if first {
-            let w = trajectory::create(&path);
-            self.trajectory =
-                Some(w.map_err(RunError::io(format!("creating {}", path.display())))?);
-        }
-        let w = self.trajectory.as_mut().expect("opened");
-        let first_frame = w.state().frames == 0;
-        w.write_frame(&trajectory::frame(&state.sim, &state.config, first_frame))
-            .map_err(io)?;
-        state.trajectory = Some(w.state().clone());
-        Ok(())
-    }
-
-    fn sync(&mut self) -> Result<(), RunError> {
-        self.timeseries.flush().map_err(RunError::io(format!(
-            "writing {}",
-            self.timeseries_path.display()
-        )))?;
-        if let Some(w) = &self.trajectory {
-            w.sync()
-                .map_err(RunError::io(format!("writing {}", w.path().display())))?;
-        }
-        Ok(())
-    }
-}
-
-/// Write a checkpoint of `state`.
-fn save(state: &RunState, out: &Path, files: &mut Files) -> Result<PathBuf, RunError> {
-    files.sync()?;
+/// Write a checkpoint of `state`, the writers' files flushed first.
+fn save(state: &RunState, out: &Path, ops: &mut Operations) -> Result<PathBuf, RunError> {
+    ops.sync()?;
     let bytes = checkpoint::encode(state, state.config.hash(), state.steps);
     checkpoint::write(out, state.steps, &bytes, state.config.checkpoint.keep).map_err(RunError::io(
         format!(
@@ -529,11 +428,11 @@ fn save(state: &RunState, out: &Path, files: &mut Files) -> Result<PathBuf, RunE
     ))
 }
 
-/// The main loop: step, observe, checkpoint, until the run is finished.
+/// The main loop: step, run the operations whose triggers fire,
+/// checkpoint, until the run is finished; then the summary.
 fn drive(
     mut state: RunState,
     out: &Path,
-    mut files: Files,
     mut last_checkpoint: Option<PathBuf>,
     options: &Options,
     threads: usize,
@@ -541,16 +440,12 @@ fn drive(
 ) -> Result<Outcome, RunError> {
     let wall = Instant::now();
     let segment_start = (state.sim.step, state.steps);
+    let mut ops = Operations::new(out, &mut state, monitor)?;
     let mut shear_wall: Option<(Instant, u64, f64)> = None;
     let mut last_save = Instant::now();
     if last_checkpoint.is_none() {
-        last_checkpoint = Some(save(&state, out, &mut files)?);
+        last_checkpoint = Some(save(&state, out, &mut ops)?);
     }
-    let n = state.sim.particles.len() as f64;
-    let strain_per_step = {
-        let d = state.config.derived();
-        d.shear_rate * d.dt
-    };
     let cp = state.config.checkpoint.clone();
     let stop = options.stop.clone().unwrap_or_default();
 
@@ -578,21 +473,25 @@ fn drive(
                     state.schedule = Some(Schedule::new(&state.config, &state.sim));
                     state.observers = Some(Observers::new(&state.config));
                     state.phase = Phase::Shearing;
-                    if state.config.trajectory.enabled {
-                        files.write_frame(out, &mut state)?;
-                    }
+                    let session = (Instant::now(), state.sim.step, state.sim.strain);
+                    ops.at_shear_start(&mut Context {
+                        state: &mut state,
+                        out,
+                        monitor,
+                        last_checkpoint: &last_checkpoint,
+                        session,
+                        finished: false,
+                    })?;
                     force_save = true;
                 } else if window_closed {
                     monitor.preparing(&state.sim);
                 }
             }
             Phase::Shearing => {
-                let started =
+                let session =
                     *shear_wall.get_or_insert((Instant::now(), state.sim.step, state.sim.strain));
                 let schedule = state.schedule.expect("shearing has a schedule");
-                // Observers see only the measured steps (every row's among them).
-                let measured = schedule.measured(state.sim.step + 1);
-                let measure = if measured {
+                let measure = if ops.measured(state.sim.step + 1, &schedule) {
                     Measure::Full
                 } else {
                     Measure::Minimal
@@ -600,40 +499,18 @@ fn drive(
                 step(&mut state.sim, measure, "shear", &last_checkpoint, out)?;
                 state.steps += 1;
                 let observing = Instant::now();
-                if measured {
-                    state.sampler.accumulate(&state.sim);
-                    if let Some(o) = state.observers.as_mut() {
-                        o.observe(&state.sim, &state.config);
-                    }
-                }
                 let s = state.sim.step;
-                if schedule.sample_due(s) {
-                    state
-                        .sim
-                        .check_health()
-                        .map_err(|e| blow_up(e, "shear", &last_checkpoint, out, state.sim.dt))?;
-                    let row = state.sampler.row(&state.sim, &state.config);
-                    files.write_row(&row)?;
-                    let elapsed = started.0.elapsed().as_secs_f64();
-                    monitor.shearing(&Progress {
-                        strain: state.sim.strain,
-                        target_strain: state.sim.strain
-                            + schedule.end.saturating_sub(s) as f64 * strain_per_step,
-                        mu: row[col::mu],
-                        p_yy: row[col::p_yy],
-                        particle_steps_per_second: n * (s - started.1) as f64 / elapsed.max(1e-9),
-                        elapsed,
-                        session_start_strain: started.2,
-                    });
-                    state.rows.push(row);
-                }
-                // At the end: a run that stops on its error bar goes on
-                // while mu's is too large and strain is left.
-                let finished = s >= schedule.end && !extend(&mut state);
-                // Frames on the schedule, and the final state.
-                if state.config.trajectory.enabled && (schedule.frame_due(s) || finished) {
-                    files.write_frame(out, &mut state)?;
-                }
+                let finished = ops.after_step(
+                    s,
+                    &mut Context {
+                        state: &mut state,
+                        out,
+                        monitor,
+                        last_checkpoint: &last_checkpoint,
+                        session,
+                        finished: false,
+                    },
+                )?;
                 state.sim.timers.observers += observing.elapsed().as_secs_f64();
                 if finished {
                     state.phase = Phase::Finished;
@@ -648,7 +525,7 @@ fn drive(
             || (cp.wall_minutes > 0.0
                 && last_save.elapsed().as_secs_f64() >= 60.0 * cp.wall_minutes);
         if due {
-            last_checkpoint = Some(save(&state, out, &mut files)?);
+            last_checkpoint = Some(save(&state, out, &mut ops)?);
             last_save = Instant::now();
         }
         if interrupted && state.phase != Phase::Finished {
@@ -660,110 +537,15 @@ fn drive(
             });
         }
     }
-    files.sync()?;
+    ops.sync()?;
     monitor.finished();
-
-    let config = &state.config;
-    let sim = &state.sim;
-    let window = summary::steady_window(&state.rows, config);
-    let averaged_from = window.from_strain;
-    let drifts = summary::drift(summary::kept(&state.rows, &window));
-    let mut summary = summary::averages(&state.rows, &window, &drifts);
-    for d in &drifts {
-        monitor.message(
-            Level::Drift,
-            &format!(
-                "{} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
-             {:.4} +- {:.2e} in its second ({:.1} standard errors apart); it wanders on times \
-             comparable to the run, so its error bar is too small: run longer \
-             (`rodflow resume DIR --set run.strain=...`) or compare seeds",
-                d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
-            ),
-        );
-    }
-    let verdict = crate::observe::structure::ordered(
-        summary.column("q6").mean.get(),
-        summary.column("layering").mean.get(),
-        sim.particles.len(),
-    );
-    if let Some(w) = &verdict {
-        monitor.warn(w);
-    }
-    summary.ordered = verdict.is_some();
-    if let Some(o) = &state.observers {
-        let files = o
-            .write(out, averaged_from, config)
-            .map_err(RunError::io(format!(
-                "writing the observables in {}",
-                out.display()
-            )))?;
-        summary.distributions = Some(files);
-    }
-    let (shear_wall_s, shear_steps) = shear_wall
-        .map(|(t, s0, _)| (t.elapsed().as_secs_f64(), sim.step - s0))
-        .unwrap_or((0.0, 0));
-    let rate = n * shear_steps as f64 / shear_wall_s.max(1e-9);
-    let compression = state.compression.unwrap_or(Compression {
-        steps: 0,
-        time: 0.0,
-        converged: false,
-        pressure: f64::NAN,
-        volume_fraction: f64::NAN,
-    });
-    let d = config.derived();
-    summary.run = RunRecord {
-        particles: sim.particles.len(),
-        steps: sim.step,
-        strain: sim.strain,
-        averaged_from_strain: averaged_from.into(),
-        shear_rate: d.shear_rate,
-        dt: sim.dt,
+    let session = finish::Session {
+        wall,
+        segment_start,
+        shear_wall,
         threads,
-        preparation_steps: compression.steps,
-        preparation_converged: compression.converged,
-        neighbour_builds: sim.neighbours.builds,
-        lost_contacts: sim.neighbours.lost_contacts,
-        config_hash: format!("{:016x}", config.hash()),
-        stopped: Some(summary::stop_reason(&state.rows, config)),
-        this_session: Session {
-            started_at_shear_step: segment_start.0,
-            started_at_total_step: segment_start.1,
-            shear_steps,
-            shear_wall_time_s: shear_wall_s,
-            wall_time_s: wall.elapsed().as_secs_f64(),
-            stage_seconds: sim.timers,
-        },
     };
-    summary.particle_steps_per_second = rate.into();
-    if shear_steps == 0 {
-        // Nothing was sheared in this session (a finished run resumed):
-        // keep the timing of the session that did the work.
-        if let Some(old) = Summary::read(out) {
-            summary.particle_steps_per_second = old.particle_steps_per_second;
-            summary.run.this_session = old.run.this_session;
-        }
-    }
-    let summary_path = out.join("summary.json");
-    write_atomic(&summary_path, summary.to_json().as_bytes())
-        .map_err(RunError::io(format!("writing {}", summary_path.display())))?;
-    Ok(Outcome {
-        rows: state.rows,
-        summary,
-        simulation: state.sim,
-    })
-}
-
-/// At the end of the schedule: move it on by a block when the run stops on
-/// `run.target_stderr`, mu's error bar is not there yet and strain is left.
-fn extend(state: &mut RunState) -> bool {
-    let config = &state.config;
-    if config.run.target_stderr <= 0.0
-        || summary::Precision::of(&state.rows, config).meets(config.run.target_stderr)
-    {
-        return false;
-    }
-    let schedule = state.schedule.as_mut().expect("shearing has a schedule");
-    schedule.extend(config, &state.sim)
+    finish::summarise(state, out, &session, monitor)
 }
 
 /// One step, with a blow-up turned into a diagnosis.

@@ -45,7 +45,8 @@ pub enum Phase {
     Finished,
 }
 
-/// When the shear phase writes rows and frames, in shear steps.
+/// The intervals of the shear phase, in shear steps, that the operations'
+/// triggers count (`runner::operations::Trigger`), and the last step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Schedule {
     /// Step from which the intervals are counted.
@@ -104,20 +105,6 @@ impl Schedule {
         }
         self.end = sim.step + more as u64;
         true
-    }
-
-    pub fn sample_due(&self, step: u64) -> bool {
-        (step - self.start) % self.sample_steps == 0 || step >= self.end
-    }
-
-    /// Whether `step` is measured in full (stress tensor, powers, contact
-    /// sums): every `measure_steps`, and every row's step.
-    pub fn measured(&self, step: u64) -> bool {
-        (step - self.start) % self.measure_steps == 0 || self.sample_due(step)
-    }
-
-    pub fn frame_due(&self, step: u64) -> bool {
-        (step - self.start) % self.trajectory_steps == 0
     }
 }
 

@@ -8,6 +8,7 @@ use super::claim::{ClaimRecord, Claims};
 use super::spec::PlannedRun;
 use super::{Record, Status, RECORD};
 use crate::config::Config;
+use crate::error::DataError;
 use crate::io::{checkpoint, write_atomic};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -103,15 +104,16 @@ impl Plan {
         write_atomic(&out.join("plan.json"), text.as_bytes())
     }
 
-    pub fn read(out: &Path) -> Result<Self, String> {
+    pub fn read(out: &Path) -> Result<Self, DataError> {
         let path = out.join("plan.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            format!(
-                "reading {}: {e} (is {} a sweep directory? a worker writes it as it starts)",
-                path.display(),
+        let text = std::fs::read_to_string(&path).map_err(|e| DataError::Read {
+            path: path.clone(),
+            source: e.into(),
+            hint: Some(format!(
+                "is {} a sweep directory? a worker writes it as it starts",
                 out.display()
-            )
+            )),
         })?;
-        serde_json::from_str(&text).map_err(|e| format!("reading {}: {e}", path.display()))
+        serde_json::from_str(&text).map_err(DataError::read(&path))
     }
 }

@@ -4,6 +4,7 @@
 
 use super::spec::PlannedRun;
 use super::Status;
+use crate::error::DataError;
 use crate::io::write_atomic;
 use crate::observe::summary_json::{Num, Summary};
 use crate::observe::timeseries::{CLOCK_COLUMNS, COLUMNS};
@@ -201,18 +202,16 @@ fn parse_status(text: &str) -> Option<Status> {
 }
 
 impl RunsTable {
-    pub fn read(dir: &Path) -> Result<Self, String> {
+    pub fn read(dir: &Path) -> Result<Self, DataError> {
         let path = dir.join("runs.csv");
-        let mut r = csv::Reader::from_path(&path).map_err(|e| {
-            format!(
-                "reading {}: {e} (is {} a sweep directory?)",
-                path.display(),
-                dir.display()
-            )
+        let mut r = csv::Reader::from_path(&path).map_err(|e| DataError::Read {
+            path: path.clone(),
+            source: e.into(),
+            hint: Some(format!("is {} a sweep directory?", dir.display())),
         })?;
         let header: Vec<String> = r
             .headers()
-            .map_err(|e| format!("reading {}: {e}", path.display()))?
+            .map_err(DataError::read(&path))?
             .iter()
             .map(String::from)
             .collect();
@@ -230,7 +229,7 @@ impl RunsTable {
             .collect();
         let mut rows = Vec::new();
         for (k, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| format!("reading {}: {e}", path.display()))?;
+            let rec = rec.map_err(DataError::read(&path))?;
             let cell = |name: &str| {
                 column
                     .get(name)
@@ -243,12 +242,12 @@ impl RunsTable {
                     .filter(|x| x.is_finite())
             };
             let status = cell("status").unwrap_or_default();
-            let status = parse_status(status).ok_or_else(|| {
-                format!(
-                    "{}, row {}: status `{status}` is not one of pending, running, done, failed, interrupted",
-                    path.display(),
-                    k + 2
-                )
+            let status = parse_status(status).ok_or_else(|| DataError::Value {
+                path: path.clone(),
+                row: k + 2,
+                message: format!(
+                    "status `{status}` is not one of pending, running, done, failed, interrupted"
+                ),
             })?;
             let quantities = quantities()
                 .filter_map(|q| {
@@ -370,6 +369,31 @@ impl RunsTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reading_a_directory_without_runs_csv_or_with_a_bad_status_says_which_file_and_row() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = RunsTable::read(dir.path()).unwrap_err();
+        assert!(matches!(e, DataError::Read { .. }), "{e:?}");
+        let text = e.to_string();
+        assert!(text.starts_with("reading "), "{text}");
+        assert!(text.contains("runs.csv"), "{text}");
+        assert!(text.ends_with("a sweep directory?)"), "{text}");
+
+        std::fs::write(
+            dir.path().join("runs.csv"),
+            "run,status,mu\na,done,0.3\nb,fine,0.4\n",
+        )
+        .unwrap();
+        let e = RunsTable::read(dir.path()).unwrap_err();
+        match &e {
+            DataError::Value { row, message, .. } => {
+                assert_eq!(*row, 3);
+                assert!(message.contains("`fine`"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 
     fn table(rows: &[(&str, &str, &str, f64, f64)]) -> RunsTable {
         let rows = rows

@@ -4,6 +4,7 @@
 use super::claim::{self, ClaimRecord, Claims, Worker};
 use super::disk::{self, Plan};
 use super::Status;
+use crate::error::DataError;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Duration;
@@ -34,7 +35,7 @@ pub struct StatusReport {
 }
 
 /// Read the status of the sweep in `dir`.
-pub fn read(dir: &Path, stale_after: Duration) -> Result<StatusReport, String> {
+pub fn read(dir: &Path, stale_after: Duration) -> Result<StatusReport, DataError> {
     let plan = Plan::read(dir)?;
     let claims = Claims::new(dir, Worker::this_process(), stale_after);
     let mut runs = Vec::new();

@@ -10,7 +10,7 @@
 //! estimator as the script's). rodflow is deterministic, so the runs here
 //! reproduce the rodflow side of the script's table exactly.
 
-use super::{Check, Options};
+use super::{Check, Options, ValidateError};
 use crate::config::{overrides, Config};
 use crate::observe::blocking::mean_and_error;
 use crate::observe::col;
@@ -72,15 +72,22 @@ impl Case {
 pub type Estimates = BTreeMap<String, (f64, f64)>;
 
 /// The reference file's cases and LAMMPS's estimates.
-pub fn reference(text: &str) -> Result<Vec<(Case, Estimates)>, String> {
+pub fn reference(text: &str) -> Result<Vec<(Case, Estimates)>, ValidateError> {
     let mut r = csv::Reader::from_reader(text.as_bytes());
     let mut out: Vec<(Case, Estimates)> = Vec::new();
     for (k, rec) in r.deserialize::<BTreeMap<String, String>>().enumerate() {
-        let rec = rec.map_err(|e| format!("reference line {}: {e}", k + 2))?;
-        let num = |key: &str| -> Result<f64, String> {
+        let line = k + 2;
+        let rec = rec.map_err(|e| ValidateError::Reference {
+            line,
+            message: e.to_string(),
+        })?;
+        let num = |key: &str| -> Result<f64, ValidateError> {
             rec.get(key)
                 .and_then(|v| v.parse().ok())
-                .ok_or_else(|| format!("reference line {}: no number in `{key}`", k + 2))
+                .ok_or_else(|| ValidateError::Reference {
+                    line,
+                    message: format!("no number in `{key}`"),
+                })
         };
         let case = Case {
             particles: num("particles")? as usize,
@@ -126,9 +133,10 @@ pub fn run_cases(
     dir: &Path,
     jobs: usize,
     say: &(dyn Fn(&str) + Sync),
-) -> Result<Vec<Estimates>, String> {
+) -> Result<Vec<Estimates>, ValidateError> {
     let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Result<Estimates, String>>>> = Mutex::new(vec![None; refs.len()]);
+    let results: Mutex<Vec<Option<Result<Estimates, ValidateError>>>> =
+        Mutex::new((0..refs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..jobs.clamp(1, refs.len().max(1)) {
             scope.spawn(|| loop {
@@ -145,7 +153,10 @@ pub fn run_cases(
                 let config = case.config();
                 let result = runner::run(&config, &out, &mut runner::Silent)
                     .map(|o| estimates(&o.rows, case, config.shear.pressure))
-                    .map_err(|e| format!("{}: {e}", case.name()));
+                    .map_err(|source| ValidateError::Run {
+                        case: case.name(),
+                        source,
+                    });
                 if let Ok(e) = &result {
                     say(&format!(
                         "  {}: mu = {:.4} +- {:.4}",
@@ -218,7 +229,7 @@ pub fn run(
     options: &Options,
     jobs: usize,
     say: &(dyn Fn(&str) + Sync),
-) -> Result<Vec<Check>, String> {
+) -> Result<Vec<Check>, ValidateError> {
     let refs = reference(if options.quick { QUICK } else { FULL })?;
     say(&format!(
         "LAMMPS cross-check: {} rodflow runs of spheres ({} at a time) into {}",

@@ -21,7 +21,27 @@ pub mod lammps;
 pub mod published;
 pub mod report;
 
+use crate::error::{DataError, RunError};
 use std::path::PathBuf;
+
+/// Why the validation suite could not be run (a check that fails is a
+/// result, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum ValidateError {
+    /// A line of the committed LAMMPS reference that does not parse.
+    #[error("reference line {line}: {message}")]
+    Reference { line: usize, message: String },
+    /// A case that stopped with an error.
+    #[error("{case}: {source}")]
+    Run {
+        case: String,
+        #[source]
+        source: RunError,
+    },
+    /// The sweep the published checks read.
+    #[error(transparent)]
+    Data(#[from] DataError),
+}
 
 /// What a value is compared with.
 #[derive(Clone, Debug, PartialEq)]
@@ -232,7 +252,7 @@ pub const DEFAULT_SWEEP: &str = "validation/paper/grid";
 
 /// Run the suite: the LAMMPS cases (rodflow runs, `jobs` at a time), then
 /// the published checks on the sweep. `say` hears the progress.
-pub fn run(options: &Options, say: &(dyn Fn(&str) + Sync)) -> Result<Vec<Check>, String> {
+pub fn run(options: &Options, say: &(dyn Fn(&str) + Sync)) -> Result<Vec<Check>, ValidateError> {
     let jobs = match options.jobs {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         j => j,

@@ -63,7 +63,7 @@ pub struct Fits {
 }
 
 impl Fits {
-    pub fn read(dir: &Path) -> Result<Self, String> {
+    pub fn read(dir: &Path) -> Result<Self, crate::error::DataError> {
         let table = RunsTable::read(dir)?.combine_seeds();
         let options = FitOptions {
             // The quantities whose quasistatic limits a check reads.

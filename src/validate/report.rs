@@ -3,6 +3,7 @@
 //! check's difference as a fraction of what it is allowed.
 
 use super::{Check, Outcome, Reference};
+use crate::error::DataError;
 use crate::io::write_atomic;
 use crate::plot::chart::{self, Figure, Panel, Series};
 use std::path::{Path, PathBuf};
@@ -122,8 +123,8 @@ pub fn counts(checks: &[Check]) -> (usize, usize, usize) {
 }
 
 /// Write `validation.md`, `validation.csv` and the figure into `dir`.
-pub fn write(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+pub fn write(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, DataError> {
+    std::fs::create_dir_all(dir).map_err(DataError::write(dir))?;
     let (pass, fail, none) = counts(checks);
     let mut md = format!(
         "# {title}\n\n{pass} passed, {fail} failed, {none} without data.\n\n\
@@ -154,7 +155,7 @@ pub fn write(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, 
     }
     let mut written = Vec::new();
     let path = dir.join("validation.md");
-    write_atomic(&path, md.as_bytes()).map_err(|e| format!("writing {}: {e}", path.display()))?;
+    write_atomic(&path, md.as_bytes()).map_err(DataError::write(&path))?;
     written.push(path);
 
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -207,8 +208,7 @@ pub fn write(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, 
         .expect("in memory");
     }
     let path = dir.join("validation.csv");
-    write_atomic(&path, &w.into_inner().expect("in memory"))
-        .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    write_atomic(&path, &w.into_inner().expect("in memory")).map_err(DataError::write(&path))?;
     written.push(path);
     written.extend(figure(dir, checks, title)?);
     Ok(written)
@@ -216,7 +216,7 @@ pub fn write(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, 
 
 /// Every judged check's difference over what it is allowed, by check
 /// number: inside the band |x| <= 1 passes.
-fn figure(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, String> {
+fn figure(dir: &Path, checks: &[Check], title: &str) -> Result<Vec<PathBuf>, DataError> {
     let mut panel = Panel::new(
         "difference / allowed difference (|x| <= 1 passes; claims: 0 holds, 2 fails)",
         "check (numbered as in validation.md)",
