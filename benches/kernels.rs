@@ -83,7 +83,7 @@ fn steps(c: &mut Criterion) {
         g.bench_function("neighbour_rebuild", |b| {
             b.iter_batched_ref(
                 || sim.clone(),
-                |s| s.neighbours.build(&s.particles, &s.domain).unwrap(),
+                |s| s.rebuild_neighbours().unwrap(),
                 BatchSize::LargeInput,
             )
         });

@@ -468,7 +468,7 @@ impl Monitor for Printer {
         if self.due() {
             eprintln!(
                 "preparing: step {}, p = {:.4e}, phi = {:.4}",
-                sim.step,
+                sim.step_count(),
                 sim.pressure(),
                 sim.volume_fraction()
             );
@@ -752,7 +752,7 @@ impl Simulation {
                 "prepare(): the simulation is already prepared and sheared",
             ));
         }
-        let mut compressor = Compressor::new(&self.config, self.sim.step);
+        let mut compressor = Compressor::new(&self.config, self.sim.step_count());
         let mut report = None;
         let found = &mut report;
         self.advance(py, u64::MAX, |sim| {
@@ -802,48 +802,48 @@ impl Simulation {
 
     /// Number of grains.
     fn __len__(&self) -> usize {
-        self.sim.particles.len()
+        self.sim.particles().len()
     }
 
     /// Steps since the shear started (since placement before `prepare`).
     #[getter]
     fn step_count(&self) -> u64 {
-        self.sim.step
+        self.sim.step_count()
     }
 
     #[getter]
     fn time(&self) -> f64 {
-        self.sim.time
+        self.sim.time()
     }
 
     /// Accumulated shear strain.
     #[getter]
     fn strain(&self) -> f64 {
-        self.sim.strain
+        self.sim.strain()
     }
 
     #[getter]
     fn dt(&self) -> f64 {
-        self.sim.dt
+        self.sim.dt()
     }
 
     /// Identities (stable under the engine's re-sorting), uint32.
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u32>> {
-        Array1::from_vec(self.sim.particles.id.clone()).into_pyarray(py)
+        Array1::from_vec(self.sim.particles().id().to_vec()).into_pyarray(py)
     }
 
     /// Centres, (N, 3), inside the box `[0, L)`.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.pos)
+        vectors(py, &self.sim.particles().pos())
     }
 
     /// Orientations as unit quaternions `(w, x, y, z)` (GSD's and OVITO's
     /// order), (N, 4); the body axis is the body `z`.
     #[getter]
     fn orientations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let q = &self.sim.particles.orient;
+        let q = &self.sim.particles().orient();
         let flat: Vec<f64> = q.iter().flat_map(|q| [q.w, q.x, q.y, q.z]).collect();
         Array2::from_shape_vec((q.len(), 4), flat)
             .expect("shape")
@@ -853,62 +853,65 @@ impl Simulation {
     /// Unit symmetry axes, (N, 3).
     #[getter]
     fn axes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.axis)
+        vectors(py, &self.sim.particles().axis())
     }
 
     /// Velocities (with the mean shear flow `gamma_dot y` in `x`), (N, 3).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.vel)
+        vectors(py, &self.sim.particles().vel())
     }
 
     /// Angular velocities, world frame, (N, 3).
     #[getter]
     fn angular_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.omega)
+        vectors(py, &self.sim.particles().omega())
     }
 
     /// Angular momenta, world frame, (N, 3).
     #[getter]
     fn angular_momenta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.ang_mom)
+        vectors(py, &self.sim.particles().ang_mom())
     }
 
     /// Total contact force on each grain in the last step, (N, 3).
     #[getter]
     fn forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.force)
+        vectors(py, &self.sim.particles().force())
     }
 
     /// Total contact torque about each centre in the last step, (N, 3).
     #[getter]
     fn torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles.torque)
+        vectors(py, &self.sim.particles().torque())
     }
 
     /// Diameters `2 R` (N,).
     #[getter]
     fn diameters<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        scalars(py, self.sim.particles.radius.iter().map(|r| 2.0 * r))
+        scalars(py, self.sim.particles().radius().iter().map(|r| 2.0 * r))
     }
 
     /// Lengths of the cylinder parts `2 h` (N,): 0 for a sphere; the whole
     /// grain is `2 h + 2 R` long.
     #[getter]
     fn cylinder_lengths<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        scalars(py, self.sim.particles.half_length.iter().map(|h| 2.0 * h))
+        scalars(
+            py,
+            self.sim.particles().half_length().iter().map(|h| 2.0 * h),
+        )
     }
 
     #[getter]
     fn masses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        scalars(py, self.sim.particles.mass.iter().copied())
+        scalars(py, self.sim.particles().mass().iter().copied())
     }
 
     /// The box: `lengths` (3,), the Lees-Edwards image `offset` in x (the
     /// image above is shifted by it), `shear_rate`, `strain`, `volume`.
     #[getter]
     fn r#box<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let b = &self.sim.domain;
+        let b = &self.sim.domain();
         let d = PyDict::new(py);
         d.set_item(
             "lengths",
@@ -916,7 +919,7 @@ impl Simulation {
         )?;
         d.set_item("offset", b.offset)?;
         d.set_item("shear_rate", b.shear_rate)?;
-        d.set_item("strain", self.sim.strain)?;
+        d.set_item("strain", self.sim.strain())?;
         d.set_item("volume", b.volume())?;
         Ok(d)
     }
@@ -931,12 +934,12 @@ impl Simulation {
 
     /// The contact virial `W = sum l F` of the last step, (3, 3).
     fn virial<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        tensor(py, &self.sim.contacts.virial)
+        tensor(py, &self.sim.contacts().virial)
     }
 
     /// The kinetic tensor `K = sum m v* v*` of the last step, (3, 3).
     fn kinetic_tensor<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        tensor(py, &self.sim.kinetic)
+        tensor(py, &self.sim.kinetic())
     }
 
     /// The contacts of the last step (touching pairs), as arrays of
@@ -948,25 +951,31 @@ impl Simulation {
     /// (M, 3) on `i` from `j` (their sum is the contact force), `sliding`
     /// (M,) bool (at the Coulomb limit).
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.sim.particles;
-        let dom = &self.sim.domain;
+        let p = &self.sim.particles();
+        let dom = &self.sim.domain();
         let mut pairs = Vec::new();
         let mut ids = Vec::new();
         let (mut branch, mut normals, mut points, mut arms) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut overlaps, mut fn_, mut ft, mut sliding) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for pair in self.sim.neighbours.pairs.iter().filter(|q| q.touching()) {
+        for pair in self
+            .sim
+            .neighbours()
+            .pairs()
+            .iter()
+            .filter(|q| q.touching())
+        {
             let (i, j) = (pair.i as usize, pair.j as usize);
-            let (dr, _) = dom.minimum_image(p.pos[i] - p.pos[j]);
+            let (dr, _) = dom.minimum_image(p.pos()[i] - p.pos()[j]);
             let cp = rodflow::geometry::closest_points(
                 dr,
-                p.axis[i],
-                p.half_length[i],
-                p.axis[j],
-                p.half_length[j],
+                p.axis()[i],
+                p.half_length()[i],
+                p.axis()[j],
+                p.half_length()[j],
             );
-            let sep = dr + cp.s * p.axis[i] - cp.t * p.axis[j];
+            let sep = dr + cp.s * p.axis()[i] - cp.t * p.axis()[j];
             let dist = sep.length();
             let n = if dist > 0.0 {
                 sep / dist
@@ -975,12 +984,12 @@ impl Simulation {
             };
             let f_n = pair.force.dot(n) * n;
             pairs.push([i as u32, j as u32]);
-            ids.push([p.id[i], p.id[j]]);
+            ids.push([p.id()[i], p.id()[j]]);
             branch.push(dr.to_array());
             normals.push(n.to_array());
-            points.push((p.pos[i] + pair.arm_i).to_array());
+            points.push((p.pos()[i] + pair.arm_i).to_array());
             arms.push(pair.arm_i.to_array());
-            overlaps.push(p.radius[i] + p.radius[j] - dist);
+            overlaps.push(p.radius()[i] + p.radius()[j] - dist);
             fn_.push(f_n.to_array());
             ft.push((pair.force - f_n).to_array());
             sliding.push(pair.sliding());
@@ -1020,10 +1029,10 @@ impl Simulation {
     fn __repr__(&self) -> String {
         format!(
             "rodflow.Simulation({} grains, alpha = {}, step {}, strain {:.4}, {})",
-            self.sim.particles.len(),
+            self.sim.particles().len(),
             self.config.particles.aspect_ratio,
-            self.sim.step,
-            self.sim.strain,
+            self.sim.step_count(),
+            self.sim.strain(),
             if self.prepared {
                 "shearing"
             } else {

@@ -35,24 +35,24 @@ pub const MIN_ADAPTIVE_SKIN: f64 = 0.02;
 pub struct NeighbourList {
     /// Candidate pairs in the order of their first particle's index (then
     /// the second's); each carries its tangential history.
-    pub pairs: Vec<Pair>,
+    pub(crate) pairs: Vec<Pair>,
     /// `adjacency[adjacency_start[p]..adjacency_start[p+1]]` lists the
     /// pairs of particle `p` as `2 * pair + role` (`role` 0: `p` is `i`).
-    pub adjacency_start: Vec<u32>,
-    pub adjacency: Vec<u32>,
-    pub skin: f64,
+    pub(crate) adjacency_start: Vec<u32>,
+    pub(crate) adjacency: Vec<u32>,
+    pub(crate) skin: f64,
     /// The range the skin adapts in (`None`: fixed), see [`Self::adapt_skin`].
-    pub skin_range: Option<(f64, f64)>,
+    pub(crate) skin_range: Option<(f64, f64)>,
     /// Centre-to-centre cutoff of the search: `2 (R_max + h_max) + skin`.
-    pub r_list: f64,
+    pub(crate) r_list: f64,
     /// Non-affine displacement of each particle since the last build.
-    pub displacement: Vec<DVec3>,
+    pub(crate) displacement: Vec<DVec3>,
     axis_ref: Vec<DVec3>,
     lengths_ref: [f64; 3],
-    pub time_since_build: f64,
-    pub builds: u64,
+    pub(crate) time_since_build: f64,
+    pub(crate) builds: u64,
     /// Touching pairs missing from a new list (must stay 0).
-    pub lost_contacts: u64,
+    pub(crate) lost_contacts: u64,
     #[serde(skip)]
     grid: CellGrid,
     #[serde(skip)]
@@ -83,6 +83,31 @@ pub enum NeighbourError {
 }
 
 impl NeighbourList {
+    /// The candidate pairs, each with its contact state and history.
+    pub fn pairs(&self) -> &[Pair] {
+        &self.pairs
+    }
+
+    /// The current skin (adaptive unless fixed).
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// Centre-to-centre cutoff of the search.
+    pub fn r_list(&self) -> f64 {
+        self.r_list
+    }
+
+    /// Builds so far.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    /// Touching pairs missing from a new list (must stay 0).
+    pub fn lost_contacts(&self) -> u64 {
+        self.lost_contacts
+    }
+
     pub fn new(skin: f64) -> Self {
         Self {
             skin,

@@ -5,6 +5,12 @@
 //! frame; the angular momentum `L` is stored in the world frame and the axis
 //! `e = q z` and angular velocity `w` are derived from `(q, L)` after every
 //! rotation step (see `integrate::rotation`).
+//!
+//! The arrays are read through slices (`pos()`, `axis()`, ...); outside
+//! the engine a particle is added with [`Particles::push`] and set in
+//! motion with [`Particles::set_velocity`] and
+//! [`Particles::set_angular_momentum`], which keep the derived arrays
+//! (`omega`) in line, so the invariants `check` tests hold by construction.
 
 pub mod shape;
 
@@ -16,32 +22,69 @@ pub use shape::Spherocylinder;
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct Particles {
     /// Identity, stable under re-sorting: keys the contact history.
-    pub id: Vec<u32>,
-    pub pos: Vec<DVec3>,
-    pub vel: Vec<DVec3>,
-    pub orient: Vec<DQuat>,
+    pub(crate) id: Vec<u32>,
+    pub(crate) pos: Vec<DVec3>,
+    pub(crate) vel: Vec<DVec3>,
+    pub(crate) orient: Vec<DQuat>,
     /// Angular momentum in the world frame.
-    pub ang_mom: Vec<DVec3>,
+    pub(crate) ang_mom: Vec<DVec3>,
     /// Unit symmetry axis in the world frame (derived from `orient`).
-    pub axis: Vec<DVec3>,
+    pub(crate) axis: Vec<DVec3>,
     /// Angular velocity in the world frame (derived from `orient`, `ang_mom`).
-    pub omega: Vec<DVec3>,
+    pub(crate) omega: Vec<DVec3>,
     /// Total contact force of the last force evaluation.
-    pub force: Vec<DVec3>,
+    pub(crate) force: Vec<DVec3>,
     /// Total contact torque about the centre, world frame.
-    pub torque: Vec<DVec3>,
-    pub radius: Vec<f64>,
+    pub(crate) torque: Vec<DVec3>,
+    pub(crate) radius: Vec<f64>,
     /// Half length of the axis segment (`0` for a sphere).
-    pub half_length: Vec<f64>,
-    pub mass: Vec<f64>,
-    pub inertia_par: Vec<f64>,
-    pub inertia_perp: Vec<f64>,
-    pub volume: Vec<f64>,
+    pub(crate) half_length: Vec<f64>,
+    pub(crate) mass: Vec<f64>,
+    pub(crate) inertia_par: Vec<f64>,
+    pub(crate) inertia_perp: Vec<f64>,
+    pub(crate) volume: Vec<f64>,
     /// `1 / m`, `1 / I_perp` and `1 / I_par - 1 / I_perp`: the step
     /// multiplies by these instead of dividing (see [`omega_from`]).
-    pub inv_mass: Vec<f64>,
-    pub inv_inertia_perp: Vec<f64>,
-    pub inv_inertia_diff: Vec<f64>,
+    pub(crate) inv_mass: Vec<f64>,
+    pub(crate) inv_inertia_perp: Vec<f64>,
+    pub(crate) inv_inertia_diff: Vec<f64>,
+}
+
+/// Read access to the arrays, one slice per field.
+macro_rules! slices {
+    ($($(#[$doc:meta])* $name:ident: $t:ty;)*) => {
+        impl Particles {
+            $($(#[$doc])* #[inline] pub fn $name(&self) -> &[$t] { &self.$name })*
+        }
+    };
+}
+
+slices! {
+    /// Identities (stable under re-sorting; key the contact history).
+    id: u32;
+    /// Centres, in the box (`domain::lees_edwards`).
+    pos: DVec3;
+    vel: DVec3;
+    /// Unit quaternions taking the body frame (axis `+z`) to the world frame.
+    orient: DQuat;
+    /// Angular momenta, world frame.
+    ang_mom: DVec3;
+    /// Unit symmetry axes, world frame.
+    axis: DVec3;
+    /// Angular velocities, world frame.
+    omega: DVec3;
+    /// Contact forces of the last force evaluation.
+    force: DVec3;
+    /// Contact torques about the centres, world frame.
+    torque: DVec3;
+    radius: f64;
+    /// Half lengths of the axis segments (`0` for spheres).
+    half_length: f64;
+    mass: f64;
+    /// Moments of inertia about the axis and across it.
+    inertia_par: f64;
+    inertia_perp: f64;
+    volume: f64;
 }
 
 impl Particles {
@@ -151,6 +194,18 @@ impl Particles {
         self.inv_inertia_perp.push(1.0 / shape.inertia_perp);
         self.inv_inertia_diff
             .push(1.0 / shape.inertia_par - 1.0 / shape.inertia_perp);
+    }
+
+    /// Set the velocity of particle `i`.
+    pub fn set_velocity(&mut self, i: usize, v: DVec3) {
+        self.vel[i] = v;
+    }
+
+    /// Set the angular momentum (world frame) of particle `i`; its angular
+    /// velocity follows.
+    pub fn set_angular_momentum(&mut self, i: usize, l: DVec3) {
+        self.ang_mom[i] = l;
+        self.omega[i] = self.angular_velocity(i);
     }
 
     /// Angular velocity of particle `i` from its angular momentum:

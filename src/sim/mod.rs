@@ -45,33 +45,75 @@ pub const DEFAULT_MAX_OVERLAP: f64 = 0.1;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Simulation {
-    pub particles: Particles,
-    pub domain: LeesEdwardsBox,
-    pub barostat: Barostat,
-    pub neighbours: NeighbourList,
-    pub law: LinearSpringDashpot,
-    pub dt: f64,
-    pub step: u64,
-    pub time: f64,
+    pub(crate) particles: Particles,
+    pub(crate) domain: LeesEdwardsBox,
+    pub(crate) barostat: Barostat,
+    pub(crate) neighbours: NeighbourList,
+    pub(crate) law: LinearSpringDashpot,
+    pub(crate) dt: f64,
+    pub(crate) step: u64,
+    pub(crate) time: f64,
     /// Accumulated shear strain `integral gamma_dot dt`.
-    pub strain: f64,
+    pub(crate) strain: f64,
     /// Contact sums of the last force evaluation.
-    pub contacts: ContactSums,
+    pub(crate) contacts: ContactSums,
     /// `sum m v* v*` after the last step.
-    pub kinetic: Tensor,
+    pub(crate) kinetic: Tensor,
     /// Rotational kinetic energy after the last step.
-    pub rotational_energy: f64,
+    pub(crate) rotational_energy: f64,
     /// Blow-up limit on the overlap relative to the smaller diameter of
     /// the pair, checked after every force evaluation.
-    pub max_overlap: f64,
+    pub(crate) max_overlap: f64,
     /// Wall-clock seconds per stage: not part of the state (checkpoints of
     /// the same run are identical whatever the machine did).
     #[serde(skip)]
-    pub timers: StageTimers,
+    pub(crate) timers: StageTimers,
     #[serde(skip)]
     scratch_pairs: ForceScratch,
     #[serde(skip)]
     scratch_kinetic: Vec<(Tensor, f64)>,
+}
+
+/// Read access to the state, one method per part.
+macro_rules! getters {
+    (refs { $($(#[$rd:meta])* $r:ident: $rt:ty;)* } values { $($(#[$vd:meta])* $v:ident / $f:ident: $vt:ty;)* }) => {
+        impl Simulation {
+            $($(#[$rd])* #[inline] pub fn $r(&self) -> &$rt { &self.$r })*
+            $($(#[$vd])* #[inline] pub fn $v(&self) -> $vt { self.$f })*
+        }
+    };
+}
+
+getters! {
+    refs {
+    particles: Particles;
+    /// The Lees-Edwards box (lengths, image offset, shear rate).
+    domain: LeesEdwardsBox;
+    barostat: Barostat;
+    /// The Verlet list with the pairs' tangential history.
+    neighbours: NeighbourList;
+    /// The contact law.
+    law: LinearSpringDashpot;
+    /// Contact sums of the last force evaluation.
+    contacts: ContactSums;
+    /// `sum m v* v*` after the last step.
+    kinetic: Tensor;
+    /// Wall-clock seconds per stage (this process).
+    timers: StageTimers;
+    }
+    values {
+    /// The time step.
+    dt / dt: f64;
+    /// Steps taken (since the simulation was assembled).
+    step_count / step: u64;
+    time / time: f64;
+    /// Accumulated shear strain.
+    strain / strain: f64;
+    /// Rotational kinetic energy after the last step.
+    rotational_energy / rotational_energy: f64;
+    /// The blow-up limit on overlaps (`run.max_overlap`).
+    max_overlap / max_overlap: f64;
+    }
 }
 
 impl Simulation {
@@ -119,6 +161,18 @@ impl Simulation {
 
     /// Advance by one time step, measuring everything
     /// ([`Simulation::step_measured`] with [`Measure::Full`]).
+    /// Change the pressure the barostat holds (`shear.pressure`).
+    pub fn set_target_pressure(&mut self, p: f64) {
+        self.barostat.target = p;
+    }
+
+    /// Rebuild the neighbour list now (a benchmark's stage; the step
+    /// rebuilds it when the particles have moved far enough).
+    pub fn rebuild_neighbours(&mut self) -> Result<(), SimError> {
+        self.neighbours.build(&self.particles, &self.domain)?;
+        Ok(())
+    }
+
     pub fn step(&mut self) -> Result<(), SimError> {
         self.step_measured(Measure::Full)
     }

@@ -57,8 +57,8 @@ fn a_too_long_time_step_is_diagnosed_and_the_run_resumes_with_a_shorter_one() {
     )
     .expect("resumes with a shorter time step");
     let sim = &outcome.simulation;
-    assert!((sim.strain - 1.0).abs() < 1e-3, "strain {}", sim.strain);
-    assert_eq!(sim.dt, dt);
+    assert!((sim.strain() - 1.0).abs() < 1e-3, "strain {}", sim.strain());
+    assert_eq!(sim.dt(), dt);
     sim.check_health().unwrap();
     let mu = outcome.summary.column("mu").mean.get();
     assert!(mu > 0.2 && mu < 1.0, "mu = {mu}");
@@ -97,7 +97,7 @@ fn the_state_may_not_change_on_resume() {
         &mut Silent,
     )
     .unwrap();
-    assert!((longer.simulation.strain - 0.3).abs() < 1e-3);
+    assert!((longer.simulation.strain() - 0.3).abs() < 1e-3);
     // And a fresh run refuses to overwrite it.
     let err = run(&cfg, &out, &mut Silent).expect_err("directory in use");
     assert!(err.to_string().contains("already holds a run"), "{err}");

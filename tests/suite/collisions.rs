@@ -14,17 +14,17 @@ fn collide(alpha: f64, axis: DVec3, e: f64, gap: f64) -> (f64, f64) {
     let law = LinearSpringDashpot::new(1.0, e, 0.4, false);
     let speed = 1e-2;
     let mut sim = free_simulation(binary_pair(alpha, axis, gap, speed), law, 50.0);
-    let v_before = (sim.particles.vel[0] - sim.particles.vel[1]).x;
+    let v_before = (sim.particles().vel()[0] - sim.particles().vel()[1]).x;
     let mut touched = false;
     let mut max_w: f64 = 0.0;
     for _ in 0..100_000 {
         sim.step().unwrap();
-        let touching = sim.contacts.contacts > 0;
+        let touching = sim.contacts().contacts > 0;
         max_w = max_w
-            .max(sim.particles.omega[0].length())
-            .max(sim.particles.omega[1].length());
+            .max(sim.particles().omega()[0].length())
+            .max(sim.particles().omega()[1].length());
         if touched && !touching {
-            let v_after = (sim.particles.vel[0] - sim.particles.vel[1]).x;
+            let v_after = (sim.particles().vel()[0] - sim.particles().vel()[1]).x;
             return (-v_after / v_before, max_w);
         }
         touched |= touching;

@@ -23,7 +23,11 @@ pub fn free_simulation(
     law: LinearSpringDashpot,
     steps_per_collision: f64,
 ) -> Simulation {
-    let m = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
+    let m = particles
+        .mass()
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
     let dt = law.collision_time(0.5 * m) / steps_per_collision;
     let domain = LeesEdwardsBox::new(30.0, 30.0, 30.0, 0.0);
     Simulation::new(particles, domain, law, no_barostat(), 0.2, dt).unwrap()
@@ -39,12 +43,12 @@ pub fn binary_pair(alpha: f64, axis: DVec3, gap: f64, speed: f64) -> Particles {
     let off = DVec3::new(0.5 + 0.5 * gap, 0.0, 0.0);
     p.push(&shape, c - off, q);
     p.push(&shape, c + off, q);
-    p.vel[0] = DVec3::new(speed, 0.0, 0.0);
-    p.vel[1] = DVec3::new(-speed, 0.0, 0.0);
+    p.set_velocity(0, DVec3::new(speed, 0.0, 0.0));
+    p.set_velocity(1, DVec3::new(-speed, 0.0, 0.0));
     p
 }
 
 /// Total energy: kinetic (translation + rotation) and elastic.
 pub fn total_energy(sim: &Simulation) -> f64 {
-    sim.kinetic_energy() + sim.rotational_energy + sim.contacts.elastic_energy
+    sim.kinetic_energy() + sim.rotational_energy() + sim.contacts().elastic_energy
 }

@@ -36,15 +36,15 @@ fn compare(a: &(Vec<u8>, rodflow::Simulation), b: &(Vec<u8>, rodflow::Simulation
     assert!(a.0.len() > 1000);
     assert!(a.0 == b.0, "timeseries.csv differs between 1 and 2 threads");
     assert!(
-        a.1.particles.pos == b.1.particles.pos,
+        a.1.particles().pos() == b.1.particles().pos(),
         "final positions differ"
     );
     assert!(
-        a.1.particles.orient == b.1.particles.orient,
+        a.1.particles().orient() == b.1.particles().orient(),
         "final orientations differ"
     );
     assert!(
-        a.1.neighbours.pairs == b.1.neighbours.pairs,
+        a.1.neighbours().pairs() == b.1.neighbours().pairs(),
         "contact histories differ"
     );
 }
@@ -80,29 +80,32 @@ fn parallel_force_paths_match_the_serial_one() {
             s
         };
         let serial = run(1);
-        let builds = serial.neighbours.builds - sim.neighbours.builds;
+        let builds = serial.neighbours().builds() - sim.neighbours().builds();
         assert!(builds >= 10, "{builds} rebuilds");
         for threads in [2, 3, 4] {
             let s = run(threads);
             let what = format!("alpha {alpha}, {threads} threads");
-            assert!(s.particles.pos == serial.particles.pos, "positions, {what}");
             assert!(
-                s.particles.force == serial.particles.force,
+                s.particles().pos() == serial.particles().pos(),
+                "positions, {what}"
+            );
+            assert!(
+                s.particles().force() == serial.particles().force(),
                 "forces, {what}"
             );
             assert!(
-                s.particles.torque == serial.particles.torque,
+                s.particles().torque() == serial.particles().torque(),
                 "torques, {what}"
             );
             assert!(
-                s.particles.orient == serial.particles.orient,
+                s.particles().orient() == serial.particles().orient(),
                 "orientations, {what}"
             );
             assert!(
-                s.neighbours.pairs == serial.neighbours.pairs,
+                s.neighbours().pairs() == serial.neighbours().pairs(),
                 "pairs, {what}"
             );
-            assert!(s.contacts == serial.contacts, "contact sums, {what}");
+            assert!(s.contacts() == serial.contacts(), "contact sums, {what}");
         }
     }
 }
@@ -130,15 +133,15 @@ fn minimal_measurement_moves_the_grains_the_same() {
                 Measure::Minimal
             })
             .unwrap();
-            let (f, l) = (&full.contacts, &lean.contacts);
+            let (f, l) = (&full.contacts(), &lean.contacts());
             if measured {
                 assert_eq!(f, l, "step {k}: full sums");
-                assert_eq!(full.rotational_energy, lean.rotational_energy);
+                assert_eq!(full.rotational_energy(), lean.rotational_energy());
                 continue;
             }
             for a in 0..3 {
                 assert_eq!(f.virial[a][a], l.virial[a][a], "step {k}");
-                assert_eq!(full.kinetic[a][a], lean.kinetic[a][a], "step {k}");
+                assert_eq!(full.kinetic()[a][a], lean.kinetic()[a][a], "step {k}");
             }
             assert_eq!(l.virial[0][1], 0.0, "off-diagonal virial is not summed");
             assert_eq!(l.collisional_power, 0.0);
@@ -146,15 +149,15 @@ fn minimal_measurement_moves_the_grains_the_same() {
             assert_eq!((f.contacts, f.max_overlap), (l.contacts, l.max_overlap));
         }
         assert!(
-            full.particles == lean.particles,
+            full.particles() == lean.particles(),
             "alpha {alpha}: particles differ"
         );
         let strip = |s: &rodflow::Simulation| {
-            let mut p = s.neighbours.pairs.clone();
+            let mut p = s.neighbours().pairs().to_vec();
             p.iter_mut().for_each(|p| p.power = 0.0);
             p
         };
         assert!(strip(&full) == strip(&lean), "alpha {alpha}: pairs differ");
-        assert_eq!(full.domain, lean.domain);
+        assert_eq!(full.domain(), lean.domain());
     }
 }

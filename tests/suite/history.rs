@@ -16,11 +16,11 @@ fn sheared() -> Simulation {
 #[test]
 fn reordering_particles_keeps_springs_and_dynamics() {
     let mut a = sheared();
-    let n = a.particles.len();
+    let n = a.particles().len();
     let springs = |s: &Simulation| {
         let mut v: Vec<(u64, [f64; 3])> = s
-            .neighbours
-            .pairs
+            .neighbours()
+            .pairs()
             .iter()
             .filter(|p| p.touching())
             .map(|p| (p.key, p.spring.to_array()))
@@ -39,7 +39,7 @@ fn reordering_particles_keeps_springs_and_dynamics() {
         springs(&a).iter().any(|(_, s)| s != &[0.0; 3]),
         "some springs must be loaded"
     );
-    a.neighbours.build(&a.particles, &a.domain).unwrap();
+    a.rebuild_neighbours().unwrap();
     // Only the order of floating-point sums differs (pairs are listed in
     // particle-index order): rounding-level differences, which the chaotic
     // dynamics amplify by about e every 20 steps, so compare soon.
@@ -50,7 +50,7 @@ fn reordering_particles_keeps_springs_and_dynamics() {
     let by_id = |s: &Simulation| {
         let mut v = vec![glam::DVec3::ZERO; n];
         for k in 0..n {
-            v[s.particles.id[k] as usize] = s.particles.pos[k];
+            v[s.particles().id()[k] as usize] = s.particles().pos()[k];
         }
         v
     };
@@ -61,6 +61,6 @@ fn reordering_particles_keeps_springs_and_dynamics() {
         .map(|(x, y)| (*x - *y).length())
         .fold(0.0, f64::max);
     assert!(worst < 1e-9, "positions differ by {worst}");
-    assert_eq!(a.neighbours.lost_contacts, 0);
-    assert_eq!(b.neighbours.lost_contacts, 0);
+    assert_eq!(a.neighbours().lost_contacts(), 0);
+    assert_eq!(b.neighbours().lost_contacts(), 0);
 }

@@ -7,15 +7,21 @@ use rodflow::{prepare, Config, Simulation};
 use std::collections::BTreeSet;
 
 fn all_pairs_contacts(sim: &Simulation) -> BTreeSet<(u32, u32)> {
-    let p = &sim.particles;
+    let p = &sim.particles();
     let mut out = BTreeSet::new();
     for i in 0..p.len() {
         for j in i + 1..p.len() {
-            let (dr, _) = sim.domain.minimum_image(p.pos[i] - p.pos[j]);
-            let cp = closest_points(dr, p.axis[i], p.half_length[i], p.axis[j], p.half_length[j]);
-            let d = cp.separation(dr, p.axis[i], p.axis[j]).length();
-            if d < p.radius[i] + p.radius[j] {
-                out.insert((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
+            let (dr, _) = sim.domain().minimum_image(p.pos()[i] - p.pos()[j]);
+            let cp = closest_points(
+                dr,
+                p.axis()[i],
+                p.half_length()[i],
+                p.axis()[j],
+                p.half_length()[j],
+            );
+            let d = cp.separation(dr, p.axis()[i], p.axis()[j]).length();
+            if d < p.radius()[i] + p.radius()[j] {
+                out.insert((p.id()[i].min(p.id()[j]), p.id()[i].max(p.id()[j])));
             }
         }
     }
@@ -23,13 +29,13 @@ fn all_pairs_contacts(sim: &Simulation) -> BTreeSet<(u32, u32)> {
 }
 
 fn listed_contacts(sim: &Simulation) -> BTreeSet<(u32, u32)> {
-    let p = &sim.particles;
-    sim.neighbours
-        .pairs
+    let p = &sim.particles();
+    sim.neighbours()
+        .pairs()
         .iter()
         .filter(|c| c.touching())
         .map(|c| {
-            let (a, b) = (p.id[c.i as usize], p.id[c.j as usize]);
+            let (a, b) = (p.id()[c.i as usize], p.id()[c.j as usize]);
             (a.min(b), a.max(b))
         })
         .collect()
@@ -39,12 +45,12 @@ fn check(toml: &str, steps: usize) {
     let cfg = Config::from_toml(toml).unwrap();
     let (mut sim, _) = prepare::compressed_packing(&cfg, |_| {}).unwrap();
     prepare::start_shear(&mut sim, &cfg);
-    let (builds0, ly0) = (sim.neighbours.builds, sim.domain.ly);
+    let (builds0, ly0) = (sim.neighbours().builds(), sim.domain().ly);
     let mut crossings = 0;
     let mut skins = BTreeSet::new();
     for step in 0..steps {
         sim.step().unwrap();
-        skins.insert(sim.neighbours.skin.to_bits());
+        skins.insert(sim.neighbours().skin().to_bits());
         let listed = listed_contacts(&sim);
         let all = all_pairs_contacts(&sim);
         assert_eq!(
@@ -53,26 +59,27 @@ fn check(toml: &str, steps: usize) {
         );
         // Count contacts across the sheared boundary.
         crossings += sim
-            .neighbours
-            .pairs
+            .neighbours()
+            .pairs()
             .iter()
             .filter(|c| c.touching())
             .filter(|c| {
-                let dy = sim.particles.pos[c.i as usize].y - sim.particles.pos[c.j as usize].y;
-                dy.abs() > 0.5 * sim.domain.ly
+                let dy =
+                    sim.particles().pos()[c.i as usize].y - sim.particles().pos()[c.j as usize].y;
+                dy.abs() > 0.5 * sim.domain().ly
             })
             .count();
     }
     assert!(
-        sim.neighbours.builds > builds0 + 3,
+        sim.neighbours().builds() > builds0 + 3,
         "the list must have been rebuilt during the test"
     );
     assert!(
         crossings > 0,
         "some contacts must cross the Lees-Edwards boundary"
     );
-    assert_ne!(sim.domain.ly, ly0, "the barostat must have moved L_y");
-    assert_eq!(sim.neighbours.lost_contacts, 0);
+    assert_ne!(sim.domain().ly, ly0, "the barostat must have moved L_y");
+    assert_eq!(sim.neighbours().lost_contacts(), 0);
     // The adaptive skin (the default) changed along the way.
     assert!(skins.len() > 1, "the skin did not adapt: {skins:?}");
 }
@@ -126,9 +133,11 @@ fn crossing_the_boundary_is_continuous() {
         DQuat::IDENTITY,
     );
     for i in 0..2 {
-        p.vel[i] = DVec3::new(gd * p.pos[i].y, 0.0, 0.0);
+        let v = DVec3::new(gd * p.pos()[i].y, 0.0, 0.0);
+        p.set_velocity(i, v);
     }
-    p.vel[0].y = 0.01;
+    let v0 = p.vel()[0] + DVec3::new(0.0, 0.01, 0.0);
+    p.set_velocity(0, v0);
     let domain = LeesEdwardsBox::new(20.0, ly, 20.0, gd);
     let baro = Barostat {
         mode: BarostatMode::Off,
@@ -141,8 +150,8 @@ fn crossing_the_boundary_is_continuous() {
     let dt = 0.05;
     let mut sim = Simulation::new(p, domain, law, baro, 0.2, dt).unwrap();
     let gap = |s: &Simulation| {
-        s.domain
-            .minimum_image(s.particles.pos[0] - s.particles.pos[1])
+        s.domain()
+            .minimum_image(s.particles().pos()[0] - s.particles().pos()[1])
             .0
     };
     let mut last = gap(&sim);
@@ -160,7 +169,7 @@ fn crossing_the_boundary_is_continuous() {
         last = now;
     }
     assert!(
-        sim.particles.pos[0].y < 0.0,
+        sim.particles().pos()[0].y < 0.0,
         "particle 0 must have crossed the boundary"
     );
 }

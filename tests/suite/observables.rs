@@ -26,7 +26,7 @@ fn the_stress_of_one_pair_by_hand() {
     let delta = 1.0 - l.length();
     assert!(delta > 0.0);
     let f = 2.0 * delta * l.normalize();
-    let v = sim.domain.volume();
+    let v = sim.domain().volume();
     let s = sim.stress();
     let (l, f) = (l.to_array(), f.to_array());
     for x in 0..3 {
@@ -39,7 +39,7 @@ fn the_stress_of_one_pair_by_hand() {
             );
         }
     }
-    assert_eq!(sim.contacts.contacts, 1);
+    assert_eq!(sim.contacts().contacts, 1);
 }
 
 /// A rod touched in the middle of its side and one touched on its tip.
@@ -59,7 +59,7 @@ fn surface_map_places_known_contacts() {
     );
     p.push(&shape, c + DVec3::new(2.9, 0.0, 0.0), along_x);
     let sim = common::free_simulation(p, LinearSpringDashpot::new(1.0, 0.5, 0.4, false), 50.0);
-    assert_eq!(sim.contacts.contacts, 2);
+    assert_eq!(sim.contacts().contacts, 2);
     let mut m = SurfaceMap::new(4, 3, 8);
     m.add(&sim);
     let (r, h) = (0.5, 1.0);

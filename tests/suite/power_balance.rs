@@ -5,7 +5,7 @@
 use rodflow::{prepare, Config, Simulation};
 
 fn energy(s: &Simulation) -> f64 {
-    s.kinetic_energy() + s.rotational_energy + s.contacts.elastic_energy
+    s.kinetic_energy() + s.rotational_energy() + s.contacts().elastic_energy
 }
 
 #[test]
@@ -18,14 +18,14 @@ fn shear_work_equals_dissipation() {
     }
     let e0 = energy(&sim);
     let (mut work, mut dissipated, mut barostat) = (0.0, 0.0, 0.0);
-    let dt = sim.dt;
+    let dt = sim.dt();
     for _ in 0..40_000 {
-        let (v0, p) = (sim.domain.volume(), sim.pressure_yy());
+        let (v0, p) = (sim.domain().volume(), sim.pressure_yy());
         sim.step().unwrap();
-        let v = sim.domain.volume();
+        let v = sim.domain().volume();
         // Power of the Lees-Edwards boundary: sigma_xy gamma_dot V.
-        work += sim.stress()[0][1] * sim.domain.shear_rate * v * dt;
-        dissipated += (sim.contacts.collisional_power + sim.contacts.sliding_power) * dt;
+        work += sim.stress()[0][1] * sim.domain().shear_rate * v * dt;
+        dissipated += (sim.contacts().collisional_power + sim.contacts().sliding_power) * dt;
         barostat += p * (v - v0);
     }
     let de = energy(&sim) - e0;
@@ -36,5 +36,5 @@ fn shear_work_equals_dissipation() {
         "residual {residual:.3e} of work {work:.3e}"
     );
     // Both dissipation channels are active at mu_p = 0.4, I = 0.1.
-    assert!(sim.contacts.sliding > 0);
+    assert!(sim.contacts().sliding > 0);
 }

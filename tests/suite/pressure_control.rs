@@ -88,11 +88,12 @@ fn step_response() {
             sim.step().unwrap();
         }
         let (mut a, mut b) = (sim.clone(), sim.clone());
-        b.barostat.target *= 1.2;
+        let target = 1.2 * b.barostat().target;
+        b.set_target_pressure(target);
         for m in mean.iter_mut() {
             a.step().unwrap();
             b.step().unwrap();
-            *m += (b.domain.ly.ln() - a.domain.ly.ln()) / starts as f64;
+            *m += (b.domain().ly.ln() - a.domain().ly.ln()) / starts as f64;
         }
     }
     let tail = 5 * steps / 8;

@@ -51,8 +51,8 @@ fn f(v: &Value) -> f64 {
 /// The frame `g` holds `sim`: positions equal up to a lattice vector of the
 /// tilted box and inside it, orientations, box and tilt.
 fn check_frame(g: &Value, sim: &Simulation, config: &Config) {
-    let b = &sim.domain;
-    let n = sim.particles.len();
+    let b = &sim.domain();
+    let n = sim.particles().len();
     assert_eq!(g["N"].as_u64().unwrap() as usize, n);
     let bx: Vec<f64> = g["box"].as_array().unwrap().iter().map(f).collect();
     let tol = 1e-5 * b.ly.max(b.lx);
@@ -66,14 +66,14 @@ fn check_frame(g: &Value, sim: &Simulation, config: &Config) {
     );
     assert!(bx[3].abs() <= 0.5 * b.lx / b.ly + 1e-6);
     for k in 0..n {
-        let id = sim.particles.id[k] as usize;
+        let id = sim.particles().id()[k] as usize;
         let w: Vec<f64> = g["position"][id]
             .as_array()
             .unwrap()
             .iter()
             .map(f)
             .collect();
-        let p = sim.particles.pos[k];
+        let p = sim.particles().pos()[k];
         let (dx, dy, dz) = (
             w[0] - (p.x - 0.5 * b.lx),
             w[1] - p.y,
@@ -91,7 +91,7 @@ fn check_frame(g: &Value, sim: &Simulation, config: &Config) {
             (w[0] - bx[3] * w[1]).abs() <= 0.5 * b.lx + tol,
             "outside the tilted box"
         );
-        let q = sim.particles.orient[k];
+        let q = sim.particles().orient()[k];
         let o: Vec<f64> = g["orientation"][id]
             .as_array()
             .unwrap()
@@ -102,13 +102,13 @@ fn check_frame(g: &Value, sim: &Simulation, config: &Config) {
             assert!((a - e).abs() < 1e-6, "orientation of {id}: {o:?} vs {q}");
         }
         let d = f(&g["diameter"][id]);
-        assert!((d - 2.0 * sim.particles.radius[k]).abs() < 1e-6);
+        assert!((d - 2.0 * sim.particles().radius()[k]).abs() < 1e-6);
         // The shape of the particle's type has about its size.
         let t = g["typeid"][id].as_u64().unwrap() as usize;
         let r = f(&g["shapes"][t]["rounding_radius"]);
         let bin = config.particles.diameter * 3f64.sqrt() * config.particles.polydispersity
             / config.trajectory.size_bins as f64;
-        assert!((r - sim.particles.radius[k]).abs() <= 0.5 * bin + 1e-9);
+        assert!((r - sim.particles().radius()[k]).abs() <= 0.5 * bin + 1e-9);
         let h = f(&g["shapes"][t]["vertices"][1][2]);
         assert!((h / r - (config.particles.aspect_ratio - 1.0)).abs() < 1e-9);
     }
@@ -118,7 +118,7 @@ fn check_frame(g: &Value, sim: &Simulation, config: &Config) {
         .iter()
         .map(|v| v.as_u64().unwrap())
         .sum();
-    assert_eq!(touching, 2 * sim.contacts.contacts);
+    assert_eq!(touching, 2 * sim.contacts().contacts);
 }
 
 #[test]
@@ -136,10 +136,10 @@ fn the_gsd_reader_reads_the_trajectory_and_a_snapshot() {
     let frames = g["frames"].as_u64().unwrap();
     // Every trajectory_steps from the start of shear, and the final state.
     let every = cfg.derived().trajectory_steps;
-    let expected = sim.step / every + 1 + (sim.step % every != 0) as u64;
+    let expected = sim.step_count() / every + 1 + (sim.step_count() % every != 0) as u64;
     assert_eq!(frames, expected);
     assert!(frames >= 7);
-    assert_eq!(g["step"].as_u64().unwrap(), sim.step);
+    assert_eq!(g["step"].as_u64().unwrap(), sim.step_count());
     check_frame(&g, sim, &cfg);
     assert_eq!(g["types"].as_array().unwrap().len(), 4);
     assert_eq!(g["shapes"][0]["type"], "ConvexPolyhedron");
@@ -160,6 +160,6 @@ fn the_gsd_reader_reads_the_trajectory_and_a_snapshot() {
     );
     let s = read_with_gsd(&snap);
     assert_eq!(s["frames"].as_u64().unwrap(), 1);
-    assert_eq!(s["step"].as_u64().unwrap(), sim.step);
+    assert_eq!(s["step"].as_u64().unwrap(), sim.step_count());
     check_frame(&s, sim, &cfg);
 }
