@@ -12,20 +12,27 @@
 //! series is rewritten from the rows in the checkpoint and the trajectory
 //! cut back to the checkpoint's length, so the files of an interrupted and
 //! resumed run are byte-identical to those of an uninterrupted one.
+//!
+//! Here: the entry points and the loop (`drive`: steps, the operations on
+//! their triggers, checkpoints); `operations.rs`: the operations;
+//! `state.rs`: what a checkpoint holds; `resume.rs`: resuming;
+//! `finish.rs`: the summary.
 
 mod finish;
 pub mod operations;
+mod resume;
 pub mod state;
 
-use crate::config::{keys, overrides, template, Config};
+use crate::config::{template, Config};
 use crate::contact::Measure;
-use crate::error::{ConfigError, RunError};
+use crate::error::RunError;
 use crate::io::checkpoint;
 use crate::io::write_atomic;
-use crate::observe::{summary, Observers, Row, Sampler, Summary};
+use crate::observe::{Observers, Row, Sampler, Summary};
 use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
 use operations::{Context, Operations};
+pub use resume::{resumable_change, resume};
 use state::{Phase, RunState, Schedule};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -160,214 +167,6 @@ pub fn run_with(
         };
         drive(state, out, None, options, threads, monitor)
     })
-}
-
-/// Continue the run in `dir` from its newest intact checkpoint, with the
-/// overrides `sets` (only values that do not change the state, see
-/// [`resumable_change`]). Without any checkpoint the run starts again from
-/// `dir/config.toml`.
-pub fn resume(
-    dir: &Path,
-    sets: &[String],
-    options: &Options,
-    monitor: &mut dyn Monitor,
-) -> Result<Outcome, RunError> {
-    if !dir.is_dir() {
-        return Err(RunError::NothingToResume {
-            dir: dir.to_path_buf(),
-            reason: "no such directory".into(),
-        });
-    }
-    let original = read_run_config(dir);
-    let Some(loaded) = checkpoint::newest_valid::<RunState>(dir) else {
-        let found = checkpoint::list(dir);
-        if !found.is_empty() {
-            // Never overwrite a run's outputs because its checkpoints cannot
-            // be read (corrupt, or written by another format version).
-            let reasons: Vec<String> = found
-                .iter()
-                .map(|(_, path)| {
-                    let why = std::fs::read(path)
-                        .map_err(checkpoint::CheckpointError::from)
-                        .and_then(|b| checkpoint::decode_checked::<RunState>(&b).map(|_| ()))
-                        .err()
-                        .map_or("readable".to_string(), |e| e.to_string());
-                    format!("{}: {why}", path.display())
-                })
-                .collect();
-            return Err(RunError::NothingToResume {
-                dir: dir.to_path_buf(),
-                reason: format!(
-                    "none of its checkpoints can be used ({}); to start it again, \
-                     `rodflow run {}/config.toml --out NEW_DIR`",
-                    reasons.join("; "),
-                    dir.display()
-                ),
-            });
-        }
-        let text = match &original {
-            Some(Ok(text)) => text.clone(),
-            _ => {
-                return Err(RunError::NothingToResume {
-                    dir: dir.to_path_buf(),
-                    reason: "it has neither checkpoints nor config.toml".into(),
-                })
-            }
-        };
-        // Killed before its first checkpoint: nothing to lose by starting again.
-        monitor.info(&format!(
-            "{}: no checkpoint yet; starting the run again from config.toml",
-            dir.display()
-        ));
-        let config = overrides::resolve(&text, sets)?;
-        return run_with(&config, dir, options, monitor);
-    };
-    for (path, why) in &loaded.skipped {
-        monitor.warn(&format!("skipping checkpoint {}: {why}", path.display()));
-    }
-    let skipped: Vec<(u64, PathBuf)> = loaded.skipped.iter().map(|(p, _)| (0, p.clone())).collect();
-    set_aside(&skipped, monitor)?;
-    let mut state = loaded.state;
-    // The thread count is not part of the state: take it from --set or
-    // from the run's config.toml.
-    let mut base = state.config.clone();
-    if let Some(Ok(text)) = &original {
-        if let Ok(c) = toml::from_str::<Config>(text) {
-            base.run.threads = c.run.threads;
-        }
-    }
-    let base_text = toml::to_string(&base).expect("config serialises");
-    let config = overrides::resolve(&base_text, sets)?;
-    resumable_change(&state.config, &config)?;
-    // A run cannot be shortened: refuse before anything is written, so the
-    // directory keeps describing the run it holds.
-    if config.run.strain < state.config.run.strain && config.run.strain < state.sim.strain {
-        return Err(ConfigError::OutOfRange {
-            key: "run.strain".into(),
-            value: config.run.strain.to_string(),
-            allowed: format!(
-                "at least the strain this run has reached, {:.4} (a run cannot be shortened; \
-                 its steady state is in summary.json)",
-                state.sim.strain
-            ),
-        }
-        .into());
-    }
-    let loaded_step = state.steps;
-    in_pool(config.run.threads, |threads| {
-        monitor.info(&format!(
-            "resuming {} from {} (step {loaded_step}, {}){}",
-            dir.display(),
-            loaded.path.display(),
-            describe(&state),
-            if sets.is_empty() {
-                String::new()
-            } else {
-                format!(" with {}", sets.join(" "))
-            }
-        ));
-        let changed = state.config != config.normalised();
-        apply_changes(&mut state, &config);
-        if state.phase == Phase::Finished {
-            monitor.info(&format!(
-                "the run is finished at strain {:.4}; extend it with --set run.strain=... \
-                 (summary.json is written again)",
-                state.sim.strain
-            ));
-        }
-        write_config(dir, &config)?;
-        announce(monitor, &config, threads);
-        // A changed configuration is saved at once (no checkpoint argument
-        // makes `drive` write one), so a kill cannot undo it.
-        let last = (!changed).then(|| loaded.path.clone());
-        drive(state, dir, last, options, threads, monitor)
-    })
-}
-
-/// Refuse a resumed configuration that differs from the checkpoint's in a
-/// key that is not resumable (`config::keys`: they change how the run goes
-/// on, not the state it has reached).
-pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
-    let a = toml::Table::try_from(old).expect("config serialises");
-    let b = toml::Table::try_from(new).expect("config serialises");
-    for (section, values) in &a {
-        let (Some(values), Some(other)) = (values.as_table(), b[section].as_table()) else {
-            continue;
-        };
-        for (key, value) in values {
-            let name = format!("{section}.{key}");
-            if keys::resumable(&name) {
-                continue;
-            }
-            if other.get(key) != Some(value) {
-                return Err(ConfigError::OutOfRange {
-                    key: name,
-                    value: other.get(key).map(|v| v.to_string()).unwrap_or_default(),
-                    allowed: format!(
-                        "the checkpoint's value {value}: it is part of the state of the run \
-                         (start a new run to change it; on resume only {} may change)",
-                        keys::resumable_keys().join(", ")
-                    ),
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Bring a loaded state in line with a resumed configuration.
-fn apply_changes(state: &mut RunState, config: &Config) {
-    let old = state.config.clone();
-    let new = config.normalised();
-    if old == new {
-        return;
-    }
-    let d = config.derived();
-    state.sim.dt = d.dt;
-    state.sim.max_overlap = config.run.max_overlap;
-    if let Phase::Compressing(c) = &mut state.phase {
-        if old.derived().dt != d.dt {
-            *c = Compressor::new(config, state.sim.step);
-        }
-    }
-    let reschedule = old.derived() != d
-        || old.run.strain != new.run.strain
-        || old.run.target_stderr != new.run.target_stderr
-        || old.run.max_strain != new.run.max_strain;
-    if reschedule {
-        match state.phase {
-            Phase::Compressing(_) => {}
-            Phase::Shearing => {
-                state.schedule = Some(Schedule::resumed(config, &state.sim, state.schedule))
-            }
-            Phase::Finished => {
-                let s = Schedule::resumed(config, &state.sim, state.schedule);
-                // A run that already meets a (new) error-bar target stays
-                // finished.
-                let met = config.run.target_stderr > 0.0
-                    && state.sim.strain >= config.run.strain
-                    && summary::Precision::of(&state.rows, config).meets(config.run.target_stderr);
-                if s.end > state.sim.step && !met {
-                    state.phase = Phase::Shearing;
-                    state.schedule = Some(s);
-                }
-            }
-        }
-    }
-    state.config = new;
-}
-
-/// Rename unreadable checkpoints to `*.ckpt.unreadable`: kept for
-/// inspection, out of the way of the rotation.
-fn set_aside(paths: &[(u64, PathBuf)], monitor: &mut dyn Monitor) -> Result<(), RunError> {
-    for (_, path) in paths {
-        let mut aside = path.clone().into_os_string();
-        aside.push(".unreadable");
-        std::fs::rename(path, &aside)
-            .map_err(RunError::io(format!("renaming {}", path.display())))?;
-        monitor.info(&format!("  kept as {}", PathBuf::from(aside).display()));
-    }
-    Ok(())
 }
 
 fn describe(state: &RunState) -> String {
