@@ -26,8 +26,11 @@ cargo test --release
 
 # The quick validation: two sphere cases against LAMMPS's committed
 # numbers, and the published checks on the committed paper campaign
-# (about a minute on 2 cores; exit code 2 when a check fails).
-./target/release/rodflow validate --quick --out target/validate-quick
+# (about a minute on 2 cores). A failed LAMMPS or literature check fails
+# the tests (exit code 2); the paper's findings are reported, not
+# enforced: where the campaign's data disagree with the paper, that is a
+# result, written up in validation/paper/README.md.
+./target/release/rodflow validate --quick --out target/validate-quick --fail-on lammps,literature
 
 # The Python bindings: `pip install ./python` builds them (maturin, a
 # release build of the engine without its command line), then pytest

@@ -27,6 +27,25 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// A group of validation checks (`rodflow validate --fail-on`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CheckGroup {
+    Lammps,
+    Literature,
+    Paper,
+}
+
+impl CheckGroup {
+    /// As `validate::Check::group` spells it.
+    fn name(self) -> &'static str {
+        match self {
+            CheckGroup::Lammps => crate::validate::LAMMPS,
+            CheckGroup::Literature => crate::validate::LITERATURE,
+            CheckGroup::Paper => crate::validate::PAPER,
+        }
+    }
+}
+
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run one shear simulation (the built-in default without CONFIG).
@@ -146,6 +165,12 @@ pub enum Command {
         /// Concurrent runs (default: all cores).
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// The groups whose failed checks make the exit code 2 (every
+        /// failed check is reported either way). `lammps` alone asks that
+        /// the code agree with LAMMPS, leaving disagreements with the
+        /// published findings to be read in the report.
+        #[arg(long, value_delimiter = ',', default_value = "lammps,literature,paper")]
+        fail_on: Vec<CheckGroup>,
     },
     /// Print the full default configuration as commented TOML.
     Config,
@@ -263,6 +288,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             out,
             sweep,
             jobs,
+            fail_on,
         } => {
             let out = out.unwrap_or_else(|| {
                 PathBuf::from(if quick {
@@ -294,7 +320,23 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                     .first()
                     .map_or(out.display().to_string(), |p| p.display().to_string())
             );
-            if fail > 0 {
+            let counted = checks
+                .iter()
+                .filter(|c| {
+                    c.outcome == crate::validate::Outcome::Fail
+                        && fail_on
+                            .iter()
+                            .any(|g| g.name().eq_ignore_ascii_case(c.group))
+                })
+                .count();
+            if counted < fail {
+                println!(
+                    "{} failed checks are in groups not named by --fail-on ({}): reported, not counted in the exit code",
+                    fail - counted,
+                    fail_on.iter().map(|g| g.name()).collect::<Vec<_>>().join(",")
+                );
+            }
+            if counted > 0 {
                 Err(Failure::Partial)
             } else {
                 Ok(())

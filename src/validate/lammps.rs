@@ -205,7 +205,7 @@ pub fn checks(refs: &[(Case, Estimates)], ours: &[Estimates]) -> Vec<Check> {
             let a: Vec<(f64, f64)> = members.iter().map(|&k| pick(&ours[k])).collect();
             let b: Vec<(f64, f64)> = members.iter().map(|&k| pick(&refs[k].1)).collect();
             out.push(Check::against_value(
-                "LAMMPS",
+                super::LAMMPS,
                 format!("spheres mu_p = {mu_p}, I = {inertial}"),
                 q,
                 over_seeds(&a),

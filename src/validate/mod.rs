@@ -72,10 +72,16 @@ impl Outcome {
     }
 }
 
+/// The groups of checks: the code against LAMMPS, against established
+/// values of the literature, and against the paper's findings.
+pub const LAMMPS: &str = "LAMMPS";
+pub const LITERATURE: &str = "literature";
+pub const PAPER: &str = "paper";
+
 /// One line of the report.
 #[derive(Clone, Debug)]
 pub struct Check {
-    /// "LAMMPS", "literature" or "paper".
+    /// [`LAMMPS`], [`LITERATURE`] or [`PAPER`].
     pub group: &'static str,
     pub case: String,
     pub quantity: String,
@@ -149,7 +155,7 @@ impl Check {
             Outcome::Fail
         };
         Check {
-            group: "literature",
+            group: LITERATURE,
             case,
             quantity: quantity.to_string(),
             value,
@@ -164,7 +170,7 @@ impl Check {
     /// A statement about the data; `None` when the data are missing.
     pub fn claim(case: String, quantity: &str, holds: Option<bool>, note: String) -> Self {
         Check {
-            group: "paper",
+            group: PAPER,
             case,
             quantity: quantity.to_string(),
             value: match holds {
