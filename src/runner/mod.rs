@@ -273,14 +273,9 @@ fn drive(
                     state.observers = Some(Observers::new(&state.config));
                     state.phase = Phase::Shearing;
                     let session = (Instant::now(), state.sim.step, state.sim.strain);
-                    ops.at_shear_start(&mut Context {
-                        state: &mut state,
-                        out,
-                        monitor,
-                        last_checkpoint: &last_checkpoint,
-                        session,
-                        finished: false,
-                    })?;
+                    let ctx =
+                        &mut Context::new(&mut state, out, monitor, &last_checkpoint, session);
+                    ops.at_shear_start(ctx)?;
                     force_save = true;
                 } else if window_closed {
                     monitor.preparing(&state.sim);
@@ -299,17 +294,8 @@ fn drive(
                 state.steps += 1;
                 let observing = Instant::now();
                 let s = state.sim.step;
-                let finished = ops.after_step(
-                    s,
-                    &mut Context {
-                        state: &mut state,
-                        out,
-                        monitor,
-                        last_checkpoint: &last_checkpoint,
-                        session,
-                        finished: false,
-                    },
-                )?;
+                let ctx = &mut Context::new(&mut state, out, monitor, &last_checkpoint, session);
+                let finished = ops.after_step(s, ctx)?;
                 state.sim.timers.observers += observing.elapsed().as_secs_f64();
                 if finished {
                     state.phase = Phase::Finished;

@@ -15,7 +15,7 @@
 //! ([`Operation::measures`]); the step is then measured in full. Writers
 //! flush their files before each checkpoint ([`Operation::sync`]), so a
 //! checkpoint never refers to data that is not on disk. A new writer is one
-//! `impl Operation` and one line in [`Operations::new`]; a new distribution
+//! `impl Operation` and one [`Operations::add`] in [`Operations::new`]; a new distribution
 //! observable is one `impl Observable` and one line of the observers'
 //! registry.
 
@@ -104,9 +104,28 @@ pub struct Context<'a> {
     pub finished: bool,
 }
 
-/// An operation of the run.
+impl<'a> Context<'a> {
+    pub fn new(
+        state: &'a mut RunState,
+        out: &'a Path,
+        monitor: &'a mut dyn Monitor,
+        last_checkpoint: &'a Option<PathBuf>,
+        session: (Instant, u64, f64),
+    ) -> Self {
+        Context {
+            state,
+            out,
+            monitor,
+            last_checkpoint,
+            session,
+            finished: false,
+        }
+    }
+}
+
+/// An operation of the run (its trigger is given where it is registered,
+/// [`Operations::add`]).
 pub trait Operation: Send {
-    fn trigger(&self) -> &Trigger;
     /// Whether the steps it runs on must be measured in full.
     fn measures(&self) -> bool {
         false
@@ -118,9 +137,9 @@ pub trait Operation: Send {
     }
 }
 
-/// The operations of a run, in the order they run.
+/// The operations of a run with their triggers, in the order they run.
 pub struct Operations {
-    list: Vec<Box<dyn Operation>>,
+    list: Vec<(Trigger, Box<dyn Operation>)>,
 }
 
 impl Operations {
@@ -133,19 +152,21 @@ impl Operations {
         state: &mut RunState,
         monitor: &mut dyn Monitor,
     ) -> Result<Self, RunError> {
-        let mut list: Vec<Box<dyn Operation>> = vec![
-            Box::new(Accumulate {
-                trigger: Trigger::measured(),
-            }),
-            Box::new(TimeSeries::open(out, &state.rows)?),
-            Box::new(StopRule {
-                trigger: Trigger::EndReached,
-            }),
-        ];
+        let mut ops = Self { list: Vec::new() };
+        ops.add(Trigger::measured(), Accumulate);
+        ops.add(Trigger::rows(), TimeSeries::open(out, &state.rows)?);
+        ops.add(Trigger::EndReached, StopRule);
         if state.config.trajectory.enabled {
-            list.push(Box::new(Trajectory::restore(out, state, monitor)));
+            let frames = Trigger::Any(vec![Trigger::ShearStart, Trigger::Frame, Trigger::Finished]);
+            ops.add(frames, Trajectory::restore(out, state, monitor));
         }
-        Ok(Self { list })
+        Ok(ops)
+    }
+
+    /// Register `op` to run, after those registered before it, whenever
+    /// `trigger` fires.
+    pub fn add(&mut self, trigger: Trigger, op: impl Operation + 'static) {
+        self.list.push((trigger, Box::new(op)));
     }
 
     /// Whether shear step `step` must be measured in full.
@@ -156,14 +177,14 @@ impl Operations {
         };
         self.list
             .iter()
-            .any(|op| op.measures() && op.trigger().fires(at, schedule))
+            .any(|(trigger, op)| op.measures() && trigger.fires(at, schedule))
     }
 
     /// Run the operations whose triggers fire at the start of shear.
     pub fn at_shear_start(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let schedule = ctx.state.schedule.expect("shearing has a schedule");
-        for op in &mut self.list {
-            if op.trigger().fires(Moment::ShearStart, &schedule) {
+        for (trigger, op) in &mut self.list {
+            if trigger.fires(Moment::ShearStart, &schedule) {
                 op.run(ctx)?;
             }
         }
@@ -173,14 +194,14 @@ impl Operations {
     /// Run the operations whose triggers fire after shear step `step`;
     /// true when the run finished at it.
     pub fn after_step(&mut self, step: u64, ctx: &mut Context<'_>) -> Result<bool, RunError> {
-        for op in &mut self.list {
+        for (trigger, op) in &mut self.list {
             // The schedule as it is now: the stop rule may move its end.
             let schedule = ctx.state.schedule.expect("shearing has a schedule");
             let at = Moment::Step {
                 step,
                 finished: ctx.finished,
             };
-            if op.trigger().fires(at, &schedule) {
+            if trigger.fires(at, &schedule) {
                 op.run(ctx)?;
             }
         }
@@ -188,20 +209,15 @@ impl Operations {
     }
 
     pub fn sync(&mut self) -> Result<(), RunError> {
-        self.list.iter_mut().try_for_each(|op| op.sync())
+        self.list.iter_mut().try_for_each(|(_, op)| op.sync())
     }
 }
 
 /// The time-series sums and the distribution observers, on the measured
 /// steps.
-pub struct Accumulate {
-    trigger: Trigger,
-}
+pub struct Accumulate;
 
 impl Operation for Accumulate {
-    fn trigger(&self) -> &Trigger {
-        &self.trigger
-    }
     fn measures(&self) -> bool {
         true
     }
@@ -219,7 +235,6 @@ impl Operation for Accumulate {
 /// the row (kept in the state too, for the summary and the checkpoint)
 /// and the progress line.
 pub struct TimeSeries {
-    trigger: Trigger,
     writer: csv::Writer<std::io::BufWriter<std::fs::File>>,
     path: PathBuf,
 }
@@ -242,7 +257,6 @@ impl TimeSeries {
             .open(&path)
             .map_err(io("opening"))?;
         Ok(Self {
-            trigger: Trigger::rows(),
             writer: csv::Writer::from_writer(std::io::BufWriter::new(file)),
             path,
         })
@@ -261,9 +275,6 @@ impl TimeSeries {
 }
 
 impl Operation for TimeSeries {
-    fn trigger(&self) -> &Trigger {
-        &self.trigger
-    }
     fn measures(&self) -> bool {
         true
     }
@@ -304,14 +315,9 @@ impl Operation for TimeSeries {
 /// At the end of the schedule: the run finishes, unless it stops on
 /// `run.target_stderr`, mu's error bar is not there yet and strain is
 /// left; then the schedule moves on by a block (`Schedule::extend`).
-pub struct StopRule {
-    trigger: Trigger,
-}
+pub struct StopRule;
 
 impl Operation for StopRule {
-    fn trigger(&self) -> &Trigger {
-        &self.trigger
-    }
     fn run(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let state = &mut *ctx.state;
         let config = &state.config;
@@ -331,7 +337,6 @@ impl Operation for StopRule {
 /// `trajectory.gsd`: a frame at the start of shear, on the frame schedule
 /// and of the final state.
 pub struct Trajectory {
-    trigger: Trigger,
     writer: Option<GsdWriter>,
     path: PathBuf,
 }
@@ -355,18 +360,11 @@ impl Trajectory {
         if writer.is_none() {
             state.trajectory = None;
         }
-        Self {
-            trigger: Trigger::Any(vec![Trigger::ShearStart, Trigger::Frame, Trigger::Finished]),
-            writer,
-            path,
-        }
+        Self { writer, path }
     }
 }
 
 impl Operation for Trajectory {
-    fn trigger(&self) -> &Trigger {
-        &self.trigger
-    }
     fn run(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let path = &self.path;
         if self.writer.is_none() {
