@@ -49,9 +49,18 @@ pub fn max1(a: f64, b: f64) -> f64 {
 #[repr(C, align(32))]
 pub struct F4(pub [f64; W]);
 
-/// Four lane conditions.
+/// Four lane conditions, each all ones (true) or all zeros (false), as a
+/// vector compare leaves them: selects and logic are then bitwise vector
+/// operations, not a branch or a byte per lane.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct M4(pub [bool; W]);
+#[repr(C, align(32))]
+pub struct M4([u64; W]);
+
+/// The lane mask of a condition.
+#[inline(always)]
+fn mask(c: bool) -> u64 {
+    (c as u64).wrapping_neg()
+}
 
 /// Four 3-vectors.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -107,39 +116,46 @@ impl F4 {
 
     #[inline(always)]
     pub fn lt(self, o: Self) -> M4 {
-        M4(zip(self.0, o.0, |a, b| a < b))
+        M4(zip(self.0, o.0, |a, b| mask(a < b)))
     }
 
     #[inline(always)]
     pub fn le(self, o: Self) -> M4 {
-        M4(zip(self.0, o.0, |a, b| a <= b))
+        M4(zip(self.0, o.0, |a, b| mask(a <= b)))
     }
 
     #[inline(always)]
     pub fn gt(self, o: Self) -> M4 {
-        M4(zip(self.0, o.0, |a, b| a > b))
+        M4(zip(self.0, o.0, |a, b| mask(a > b)))
     }
 
     #[inline(always)]
     pub fn ge(self, o: Self) -> M4 {
-        M4(zip(self.0, o.0, |a, b| a >= b))
+        M4(zip(self.0, o.0, |a, b| mask(a >= b)))
     }
 }
 
 impl M4 {
     #[inline(always)]
     pub fn splat(v: bool) -> Self {
-        M4([v; W])
+        M4([mask(v); W])
     }
 
-    /// `if self { a } else { b }` per lane.
+    /// The condition of lane `k`.
+    #[inline(always)]
+    pub fn lane(self, k: usize) -> bool {
+        self.0[k] != 0
+    }
+
+    /// `if self { a } else { b }` per lane (the bits of `a` or `b`).
     #[inline(always)]
     pub fn select(self, a: F4, b: F4) -> F4 {
+        let pick = |m: u64, x: f64, y: f64| f64::from_bits((x.to_bits() & m) | (y.to_bits() & !m));
         F4([
-            if self.0[0] { a.0[0] } else { b.0[0] },
-            if self.0[1] { a.0[1] } else { b.0[1] },
-            if self.0[2] { a.0[2] } else { b.0[2] },
-            if self.0[3] { a.0[3] } else { b.0[3] },
+            pick(self.0[0], a.0[0], b.0[0]),
+            pick(self.0[1], a.0[1], b.0[1]),
+            pick(self.0[2], a.0[2], b.0[2]),
+            pick(self.0[3], a.0[3], b.0[3]),
         ])
     }
 
@@ -155,12 +171,12 @@ impl M4 {
 
     #[inline(always)]
     pub fn all(self) -> bool {
-        self.0[0] & self.0[1] & self.0[2] & self.0[3]
+        self.0[0] & self.0[1] & self.0[2] & self.0[3] != 0
     }
 
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.0[0] | self.0[1] | self.0[2] | self.0[3]
+        self.0[0] | self.0[1] | self.0[2] | self.0[3] != 0
     }
 }
 
@@ -205,7 +221,7 @@ impl Neg for F4 {
 impl From<[bool; W]> for M4 {
     #[inline(always)]
     fn from(m: [bool; W]) -> M4 {
-        M4(m)
+        M4(m.map(mask))
     }
 }
 
@@ -378,7 +394,7 @@ mod tests {
             assert_eq!(va.length_squared().sqrt().0[k], a[k].length());
         }
         let m = s.gt(F4::splat(0.0));
-        assert_eq!(m, M4([true, false, false, true]));
+        assert_eq!(m, M4::from([true, false, false, true]));
         assert_eq!(
             m.select(F4::splat(1.0), F4::splat(-1.0)),
             F4([1.0, -1.0, -1.0, 1.0])

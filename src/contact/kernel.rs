@@ -216,7 +216,7 @@ fn geometry<const SPHERES: bool>(
         let apart = sep.length_squared().ge(reach * reach);
         for k in 0..W.min(len - g) {
             let pair = &mut batch[g + k];
-            if apart.0[k] {
+            if apart.lane(k) {
                 // Apart: clear the record once, then leave its cache line clean.
                 if pair.flags != 0 || pair.prepaid != 0.0 {
                     pair.flags = 0;
@@ -286,7 +286,7 @@ fn law_phase<L: ContactLaw>(
         let degenerate = !dist.gt(1e-12 * reach);
         if degenerate.any() {
             for k in 0..W {
-                if degenerate.0[k] {
+                if degenerate.lane(k) {
                     let n = degenerate_normal(p.axis[i[k]], p.axis[j[k]]);
                     (normal.x.0[k], normal.y.0[k], normal.z.0[k]) = (n.x, n.y, n.z);
                 }
@@ -315,7 +315,7 @@ fn law_phase<L: ContactLaw>(
             velocity: vi - vj,
             step_velocity: step_vi - step_vj,
             reduced_mass: mi * mj / (mi + mj),
-            new_contact: M4(at.map(|a| !batch[a].touching())),
+            new_contact: M4::from(at.map(|a| !batch[a].touching())),
             prepaid: F4::from_fn(|k| batch[at[k]].prepaid),
         };
         let out = law.evaluate4(&input, &mut spring, dt);
@@ -332,7 +332,7 @@ fn law_phase<L: ContactLaw>(
             pair.prepaid = out.prepay_next.0[k];
             pair.arm_i = arm_i.lane(k);
             pair.arm_j = arm_j.lane(k);
-            pair.flags = TOUCHING | if out.sliding.0[k] { SLIDING } else { 0 };
+            pair.flags = TOUCHING | if out.sliding.lane(k) { SLIDING } else { 0 };
             let l = dr.lane(k).to_array();
             if measure == Measure::Full {
                 pair.power = power.0[k] as f32;
@@ -345,7 +345,7 @@ fn law_phase<L: ContactLaw>(
                 sums.collisional_power += out.collisional_power.0[k];
                 sums.sliding_power += out.sliding_power.0[k];
                 sums.elastic_energy += out.elastic_energy.0[k];
-                sums.sliding += out.sliding.0[k] as u64;
+                sums.sliding += out.sliding.lane(k) as u64;
             } else {
                 let f = force.to_array();
                 for a in 0..3 {

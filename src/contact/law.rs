@@ -135,7 +135,7 @@ pub trait ContactLaw: Sync + Send {
             collisional_power: out.collisional_power.0[0],
             sliding_power: out.sliding_power.0[0],
             elastic_energy: out.elastic_energy.0[0],
-            sliding: out.sliding.0[0],
+            sliding: out.sliding.lane(0),
             prepay_next: out.prepay_next.0[0],
         }
     }

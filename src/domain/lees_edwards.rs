@@ -159,7 +159,7 @@ fn nearest_multiple4(x: F4, l: f64) -> F4 {
     let inside = zero_ | one | minus_one;
     if !inside.all() {
         for k in 0..W {
-            if !inside.0[k] {
+            if !inside.lane(k) {
                 m.0[k] = (x.0[k] / l).round();
             }
         }

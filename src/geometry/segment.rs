@@ -118,7 +118,7 @@ pub fn closest_points4(r: V4, e1: V4, h1: F4, e2: V4, h2: F4) -> (F4, F4) {
     let t_gen = below.select(-h2, above.select(h2, t_free));
     let parallel = denom.lt(F4::splat(PARALLEL_EPS));
     let (point1, point2) = (h1.0.map(|h| h == 0.0), h2.0.map(|h| h == 0.0));
-    let (point1, point2) = (M4(point1), M4(point2));
+    let (point1, point2) = (M4::from(point1), M4::from(point2));
     let s = point1.select(
         zero,
         point2.select(clamp4(-d, h1), parallel.select(s_par, s_gen)),

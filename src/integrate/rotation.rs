@@ -179,7 +179,7 @@ fn renormalise4(q: Q4) -> Q4 {
     let near = (n2 - 1.0).abs().lt(F4::splat(1e-8));
     if !near.all() {
         for k in 0..W {
-            if !near.0[k] {
+            if !near.lane(k) {
                 r.set_lane(k, q.lane(k).normalize());
             }
         }
@@ -242,7 +242,7 @@ fn half_angle_sin_cos4(a: F4) -> (F4, F4) {
     let large = a.ge(F4::splat(0.1));
     if large.any() {
         for k in 0..W {
-            if large.0[k] {
+            if large.lane(k) {
                 (s.0[k], c.0[k]) = (0.5 * a.0[k]).sin_cos();
             }
         }
