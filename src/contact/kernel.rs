@@ -183,6 +183,28 @@ fn group_indices(len: usize, g: usize, index: impl Fn(usize) -> usize) -> [usize
     [0, 1, 2, 3].map(|k| if g + k < len { index(g + k) } else { first })
 }
 
+/// Lanes `g..g + 4` of `a`, those past `len` repeating lane `g`. A function,
+/// not a closure: a closure the compiler does not inline is compiled without
+/// the AVX2 of the kernel that calls it (and called across a `vzeroupper`).
+#[inline(always)]
+fn pad(a: &[f64; BATCH], g: usize, len: usize) -> F4 {
+    F4::from_fn(|k| a[if g + k < len { g + k } else { g }])
+}
+
+/// [`pad`] of three coordinate arrays.
+#[inline(always)]
+fn pad3(a: &[[f64; BATCH]; 3], g: usize, len: usize) -> V4 {
+    if g + W <= len {
+        Touching::load3(a, g)
+    } else {
+        V4 {
+            x: pad(&a[0], g, len),
+            y: pad(&a[1], g, len),
+            z: pad(&a[2], g, len),
+        }
+    }
+}
+
 /// Phase 1: the geometry of every pair of the batch.
 #[inline(always)]
 fn geometry<const SPHERES: bool>(
@@ -263,19 +285,8 @@ fn law_phase<L: ContactLaw>(
         let i = at.map(|a| batch[a].i as usize);
         let j = at.map(|a| batch[a].j as usize);
         // Lanes past `len` repeat lane 0's pair: computed, never stored.
-        let lane = |a: &[f64; BATCH]| F4::from_fn(|k| a[if g + k < len { g + k } else { g }]);
-        let pad3 = |a: &[[f64; BATCH]; 3]| {
-            if g + W <= len {
-                Touching::load3(a, g)
-            } else {
-                V4 {
-                    x: lane(&a[0]),
-                    y: lane(&a[1]),
-                    z: lane(&a[2]),
-                }
-            }
-        };
-        let (dr, sep, t, ny) = (pad3(&tb.dr), pad3(&tb.sep), lane(&tb.t), lane(&tb.ny));
+        let (dr, sep) = (pad3(&tb.dr, g, len), pad3(&tb.sep, g, len));
+        let (t, ny) = (pad(&tb.t, g, len), pad(&tb.ny, g, len));
         let (ri, rj) = (
             F4::from_fn(|k| p.radius[i[k]]),
             F4::from_fn(|k| p.radius[j[k]]),
