@@ -43,10 +43,37 @@ pub struct PairView<'a> {
     pub mass: &'a [f64],
     /// Every grain is a sphere (`h = 0`): the closest points are the centres.
     pub spheres: bool,
+    /// The particle count, the length of every array (private: a view is
+    /// made by [`PairView::of`], which checks it).
+    n: usize,
+}
+
+/// Lane indices checked to be below the particle count of a [`PairView`]
+/// ([`PairView::checked`]): the view's gathers read through them without
+/// a bounds check each.
+#[derive(Clone, Copy)]
+struct Checked([usize; W]);
+
+/// Lane `k` of the gather of `a` at `c` (no bounds check).
+///
+/// # Safety
+/// `a` has at least as many entries as the view `c` was checked against.
+#[inline(always)]
+unsafe fn gather_at<T: Copy>(a: &[T], c: Checked, k: usize) -> T {
+    // SAFETY: `c.0[k] < n <= a.len()` (the caller's promise and `checked`).
+    unsafe { *a.get_unchecked(c.0[k]) }
 }
 
 impl<'a> PairView<'a> {
     pub fn of(p: &'a Particles, spheres: bool) -> Self {
+        let n = p.pos.len();
+        assert!(
+            [p.vel.len(), p.omega.len(), p.axis.len(), p.radius.len()]
+                .into_iter()
+                .chain([p.half_length.len(), p.mass.len()])
+                .all(|len| len == n),
+            "particle arrays of different lengths"
+        );
         Self {
             pos: &p.pos,
             vel: &p.vel,
@@ -56,8 +83,47 @@ impl<'a> PairView<'a> {
             half_length: &p.half_length,
             mass: &p.mass,
             spheres,
+            n,
         }
     }
+
+    /// `idx`, checked against the particle count (a pair of the list
+    /// always passes: its indices are those of the particles it was built
+    /// from).
+    #[inline(always)]
+    fn checked(&self, idx: [usize; W]) -> Checked {
+        assert!(
+            idx.iter().all(|&k| k < self.n),
+            "a listed pair indexes past the particles"
+        );
+        Checked(idx)
+    }
+}
+
+/// The gathers of a view's arrays at checked indices, one method per array.
+macro_rules! gathers {
+    ($($name:ident: $field:ident -> $lanes:ident;)*) => {
+        impl PairView<'_> {
+            $(
+                #[inline(always)]
+                fn $name(&self, c: Checked) -> $lanes {
+                    // SAFETY: every array of the view has `n` entries (`of`),
+                    // `c` was checked against `n`.
+                    $lanes::from_fn(|k| unsafe { gather_at(self.$field, c, k) })
+                }
+            )*
+        }
+    };
+}
+
+gathers! {
+    pos4: pos -> V4;
+    vel4: vel -> V4;
+    omega4: omega -> V4;
+    axis4: axis -> V4;
+    radius4: radius -> F4;
+    half_length4: half_length -> F4;
+    mass4: mass -> F4;
 }
 
 /// What a step measures beyond the forces.
@@ -121,6 +187,11 @@ pub fn evaluate_pairs<L: ContactLaw>(
     sums: &mut ContactSums,
     add: impl FnMut(usize, DVec3, DVec3),
 ) {
+    // The law phase gathers `predicted` without bounds checks.
+    assert!(
+        predicted.len() >= p.n,
+        "predicted velocities of fewer particles"
+    );
     #[cfg(target_arch = "x86_64")]
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2 (checked just above).
@@ -215,22 +286,16 @@ fn geometry<const SPHERES: bool>(
 ) {
     let len = batch.len();
     for g in (0..len).step_by(W) {
-        let i = group_indices(len, g, |k| batch[k].i as usize);
-        let j = group_indices(len, g, |k| batch[k].j as usize);
-        let (dr, ny) = domain.minimum_image4(V4::gather(p.pos, i) - V4::gather(p.pos, j));
-        let (ri, rj) = (
-            F4::from_fn(|k| p.radius[i[k]]),
-            F4::from_fn(|k| p.radius[j[k]]),
-        );
+        let i = p.checked(group_indices(len, g, |k| batch[k].i as usize));
+        let j = p.checked(group_indices(len, g, |k| batch[k].j as usize));
+        let (dr, ny) = domain.minimum_image4(p.pos4(i) - p.pos4(j));
+        let (ri, rj) = (p.radius4(i), p.radius4(j));
         let (sep, t) = if SPHERES {
             // s = t = 0 (to the sign of a zero): the centres.
             (dr, F4::splat(0.0))
         } else {
-            let (ei, ej) = (V4::gather(p.axis, i), V4::gather(p.axis, j));
-            let (hi, hj) = (
-                F4::from_fn(|k| p.half_length[i[k]]),
-                F4::from_fn(|k| p.half_length[j[k]]),
-            );
+            let (ei, ej) = (p.axis4(i), p.axis4(j));
+            let (hi, hj) = (p.half_length4(i), p.half_length4(j));
             let (s, t) = closest_points4(dr, ei, hi, ej, hj);
             (dr + s * ei - t * ej, t)
         };
@@ -282,15 +347,12 @@ fn law_phase<L: ContactLaw>(
     let len = tb.len;
     for g in (0..len).step_by(W) {
         let at = group_indices(len, g, |k| tb.at[k]);
-        let i = at.map(|a| batch[a].i as usize);
-        let j = at.map(|a| batch[a].j as usize);
+        let i = p.checked(at.map(|a| batch[a].i as usize));
+        let j = p.checked(at.map(|a| batch[a].j as usize));
         // Lanes past `len` repeat lane 0's pair: computed, never stored.
         let (dr, sep) = (pad3(&tb.dr, g, len), pad3(&tb.sep, g, len));
         let (t, ny) = (pad(&tb.t, g, len), pad(&tb.ny, g, len));
-        let (ri, rj) = (
-            F4::from_fn(|k| p.radius[i[k]]),
-            F4::from_fn(|k| p.radius[j[k]]),
-        );
+        let (ri, rj) = (p.radius4(i), p.radius4(j));
         let reach = ri + rj;
         let dist = sep.length_squared().sqrt();
         let mut normal = sep / dist;
@@ -298,7 +360,7 @@ fn law_phase<L: ContactLaw>(
         if degenerate.any() {
             for k in 0..W {
                 if degenerate.lane(k) {
-                    let n = degenerate_normal(p.axis[i[k]], p.axis[j[k]]);
+                    let n = degenerate_normal(p.axis[i.0[k]], p.axis[j.0[k]]);
                     (normal.x.0[k], normal.y.0[k], normal.z.0[k]) = (n.x, n.y, n.z);
                 }
             }
@@ -308,17 +370,18 @@ fn law_phase<L: ContactLaw>(
         let arm_i = if p.spheres {
             -dr + (rj - 0.5 * overlap) * normal
         } else {
-            -dr + t * V4::gather(p.axis, j) + (rj - 0.5 * overlap) * normal
+            -dr + t * p.axis4(j) + (rj - 0.5 * overlap) * normal
         };
         let arm_j = arm_i + dr;
-        let pv = |idx: [usize; W]| V4::from_fn(|k| predicted[idx[k]].velocity);
-        let pw = |idx: [usize; W]| V4::from_fn(|k| predicted[idx[k]].omega);
+        // SAFETY: `predicted` has `n` entries (checked by `evaluate_pairs`),
+        // `i` and `j` were checked against `n`.
+        let pv = |c: Checked| V4::from_fn(|k| unsafe { gather_at(predicted, c, k) }.velocity);
+        let pw = |c: Checked| V4::from_fn(|k| unsafe { gather_at(predicted, c, k) }.omega);
         let vi = pv(i) + pw(i).cross(arm_i);
         let vj = domain.image_velocity4(pv(j), ny) + pw(j).cross(arm_j);
-        let step_vi = V4::gather(p.vel, i) + V4::gather(p.omega, i).cross(arm_i);
-        let step_vj =
-            domain.image_velocity4(V4::gather(p.vel, j), ny) + V4::gather(p.omega, j).cross(arm_j);
-        let (mi, mj) = (F4::from_fn(|k| p.mass[i[k]]), F4::from_fn(|k| p.mass[j[k]]));
+        let step_vi = p.vel4(i) + p.omega4(i).cross(arm_i);
+        let step_vj = domain.image_velocity4(p.vel4(j), ny) + p.omega4(j).cross(arm_j);
+        let (mi, mj) = (p.mass4(i), p.mass4(j));
         let mut spring = V4::from_fn(|k| batch[at[k]].spring);
         let input = ContactLanes {
             overlap,
@@ -368,8 +431,8 @@ fn law_phase<L: ContactLaw>(
                 sums.max_overlap = relative_overlap.0[k];
                 sums.max_overlap_key = pair.key;
             }
-            add(i[k], force, torque_i.lane(k));
-            add(j[k], -force, torque_j.lane(k));
+            add(i.0[k], force, torque_i.lane(k));
+            add(j.0[k], -force, torque_j.lane(k));
         }
     }
 }
