@@ -12,11 +12,11 @@ use crate::config::Config;
 /// the steps per strain of `I = 0.1`); at `I = 0.1` they are 5-15% higher
 /// (more neighbour rebuilds), so the estimate of a grid is a few percent low.
 pub const MEASURED_US_PER_PARTICLE_STEP: &[(f64, f64)] = &[
-    (1.0, 0.169),
-    (1.5, 0.241),
-    (2.0, 0.253),
-    (2.5, 0.268),
-    (3.0, 0.275),
+    (1.0, 0.141),
+    (1.5, 0.176),
+    (2.0, 0.189),
+    (2.5, 0.205),
+    (3.0, 0.217),
 ];
 
 /// Seconds per particle-step at aspect ratio `alpha`: linear between the
