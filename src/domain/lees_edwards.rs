@@ -149,14 +149,13 @@ fn nearest_multiple4(x: F4, l: f64) -> F4 {
     let h = 0.5 * l;
     let (lo, hi) = (F4::splat(-h), F4::splat(h));
     let (lo3, hi3) = (F4::splat(-3.0 * h), F4::splat(3.0 * h));
-    let zero_ = x.ge(lo) & x.lt(hi);
-    let one = x.ge(hi) & x.lt(hi3);
-    let minus_one = x.lt(lo) & x.ge(lo3);
-    let mut m = one.select(
+    // Inside [-3h, 3h): 1 from h on, -1 below -h, else 0 (the scalar
+    // branches' values; a NaN is outside).
+    let inside = x.ge(lo3) & x.lt(hi3);
+    let mut m = x.ge(hi).select(
         F4::splat(1.0),
-        minus_one.select(F4::splat(-1.0), F4::splat(0.0)),
+        x.lt(lo).select(F4::splat(-1.0), F4::splat(0.0)),
     );
-    let inside = zero_ | one | minus_one;
     if !inside.all() {
         for k in 0..W {
             if !inside.lane(k) {
@@ -186,6 +185,25 @@ fn floor_multiple(x: f64, l: f64) -> f64 {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn nearest_multiple_in_lanes_has_the_bits_of_the_scalar_branches() {
+        let l: f64 = 7.3;
+        let h: f64 = 0.5 * l;
+        let mut xs = vec![0.0, -0.0, f64::NAN, f64::INFINITY, -f64::INFINITY, 1e300];
+        for edge in [h, -h, 3.0 * h, -3.0 * h, 5.0 * h, -5.0 * h].map(|e: f64| e) {
+            xs.extend([edge, edge.next_up(), edge.next_down()]);
+        }
+        xs.extend((-400..400).map(|k| k as f64 * 0.05 + 0.013));
+        for chunk in xs.chunks(W) {
+            let x = F4::from_fn(|k| chunk[k % chunk.len()]);
+            let m = nearest_multiple4(x, l);
+            for k in 0..W {
+                let want = nearest_multiple(x.0[k], l);
+                assert_eq!(m.0[k].to_bits(), want.to_bits(), "x = {}", x.0[k]);
+            }
+        }
+    }
 
     fn sheared() -> LeesEdwardsBox {
         let mut b = LeesEdwardsBox::new(10.0, 8.0, 6.0, 0.01);
