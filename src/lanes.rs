@@ -270,12 +270,6 @@ impl V4 {
         }
     }
 
-    /// `a[idx[k]]` in lane `k`.
-    #[inline(always)]
-    pub fn gather(a: &[DVec3], idx: [usize; W]) -> Self {
-        Self::from_fn(|k| a[idx[k]])
-    }
-
     /// Lane `k`.
     #[inline(always)]
     pub fn lane(&self, k: usize) -> DVec3 {

@@ -111,10 +111,7 @@ fn data_error(e: rodflow::error::DataError) -> PyErr {
     let missing = match &e {
         DataError::Read { source, .. } => source
             .downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
-            || source
-                .downcast_ref::<csv::Error>()
-                .is_some_and(|c| matches!(c.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound)),
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound),
         DataError::Missing { .. } => true,
         _ => false,
     };
@@ -836,14 +833,14 @@ impl Simulation {
     /// Centres, (N, 3), inside the box `[0, L)`.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().pos())
+        vectors(py, self.sim.particles().pos())
     }
 
     /// Orientations as unit quaternions `(w, x, y, z)` (GSD's and OVITO's
     /// order), (N, 4); the body axis is the body `z`.
     #[getter]
     fn orientations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let q = &self.sim.particles().orient();
+        let q = self.sim.particles().orient();
         let flat: Vec<f64> = q.iter().flat_map(|q| [q.w, q.x, q.y, q.z]).collect();
         Array2::from_shape_vec((q.len(), 4), flat)
             .expect("shape")
@@ -853,37 +850,37 @@ impl Simulation {
     /// Unit symmetry axes, (N, 3).
     #[getter]
     fn axes<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().axis())
+        vectors(py, self.sim.particles().axis())
     }
 
     /// Velocities (with the mean shear flow `gamma_dot y` in `x`), (N, 3).
     #[getter]
     fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().vel())
+        vectors(py, self.sim.particles().vel())
     }
 
     /// Angular velocities, world frame, (N, 3).
     #[getter]
     fn angular_velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().omega())
+        vectors(py, self.sim.particles().omega())
     }
 
     /// Angular momenta, world frame, (N, 3).
     #[getter]
     fn angular_momenta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().ang_mom())
+        vectors(py, self.sim.particles().ang_mom())
     }
 
     /// Total contact force on each grain in the last step, (N, 3).
     #[getter]
     fn forces<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().force())
+        vectors(py, self.sim.particles().force())
     }
 
     /// Total contact torque about each centre in the last step, (N, 3).
     #[getter]
     fn torques<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        vectors(py, &self.sim.particles().torque())
+        vectors(py, self.sim.particles().torque())
     }
 
     /// Diameters `2 R` (N,).
@@ -911,7 +908,7 @@ impl Simulation {
     /// image above is shifted by it), `shear_rate`, `strain`, `volume`.
     #[getter]
     fn r#box<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let b = &self.sim.domain();
+        let b = self.sim.domain();
         let d = PyDict::new(py);
         d.set_item(
             "lengths",
@@ -939,7 +936,7 @@ impl Simulation {
 
     /// The kinetic tensor `K = sum m v* v*` of the last step, (3, 3).
     fn kinetic_tensor<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        tensor(py, &self.sim.kinetic())
+        tensor(py, self.sim.kinetic())
     }
 
     /// The contacts of the last step (touching pairs), as arrays of
@@ -951,8 +948,8 @@ impl Simulation {
     /// (M, 3) on `i` from `j` (their sum is the contact force), `sliding`
     /// (M,) bool (at the Coulomb limit).
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let p = &self.sim.particles();
-        let dom = &self.sim.domain();
+        let p = self.sim.particles();
+        let dom = self.sim.domain();
         let mut pairs = Vec::new();
         let mut ids = Vec::new();
         let (mut branch, mut normals, mut points, mut arms) =

@@ -324,9 +324,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 .iter()
                 .filter(|c| {
                     c.outcome == crate::validate::Outcome::Fail
-                        && fail_on
-                            .iter()
-                            .any(|g| g.name().eq_ignore_ascii_case(c.group))
+                        && fail_on.iter().any(|g| g.name() == c.group)
                 })
                 .count();
             if counted < fail {

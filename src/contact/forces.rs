@@ -193,7 +193,7 @@ pub fn compute_forces<L: ContactLaw>(
 ) -> ContactSums {
     let n = particles.len();
     // The parallel path writes through raw pointers, bounded by `n`: the
-    // arrays must really have that length (their fields are public).
+    // arrays must really have that length (checked here, not assumed).
     assert!(
         particles.force.len() == n && particles.torque.len() == n,
         "force/torque arrays do not match the particle count"

@@ -191,7 +191,7 @@ mod tests {
         let l: f64 = 7.3;
         let h: f64 = 0.5 * l;
         let mut xs = vec![0.0, -0.0, f64::NAN, f64::INFINITY, -f64::INFINITY, 1e300];
-        for edge in [h, -h, 3.0 * h, -3.0 * h, 5.0 * h, -5.0 * h].map(|e: f64| e) {
+        for edge in [h, -h, 3.0 * h, -3.0 * h, 5.0 * h, -5.0 * h] {
             xs.extend([edge, edge.next_up(), edge.next_down()]);
         }
         xs.extend((-400..400).map(|k| k as f64 * 0.05 + 0.013));

@@ -34,7 +34,7 @@ use std::time::Instant;
 pub enum Trigger {
     /// Every `sample_steps` (`output.sample_strain`): the time-series rows.
     Sample,
-    /// Every `measure_steps` (`output.measure_every`).
+    /// Every `measure_steps` (`output.measure_every_steps`).
     Measure,
     /// Every `trajectory_steps` (`trajectory.every_strain`).
     Frame,
@@ -262,15 +262,15 @@ impl TimeSeries {
         })
     }
 
+    /// Append a row, flushed at once.
     fn write(&mut self, row: &Row) -> Result<(), RunError> {
-        let context = || format!("writing {}", self.path.display());
         self.writer
             .write_record(row.iter().map(|v| v.to_string()))
             .map_err(|e| RunError::Io {
-                context: context(),
+                context: format!("writing {}", self.path.display()),
                 source: e.into(),
             })?;
-        self.writer.flush().map_err(RunError::io(context()))
+        self.sync()
     }
 }
 

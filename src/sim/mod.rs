@@ -159,8 +159,6 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Advance by one time step, measuring everything
-    /// ([`Simulation::step_measured`] with [`Measure::Full`]).
     /// Change the pressure the barostat holds (`shear.pressure`).
     pub fn set_target_pressure(&mut self, p: f64) {
         self.barostat.target = p;
@@ -173,6 +171,8 @@ impl Simulation {
         Ok(())
     }
 
+    /// Advance by one time step, measuring everything
+    /// ([`Simulation::step_measured`] with [`Measure::Full`]).
     pub fn step(&mut self) -> Result<(), SimError> {
         self.step_measured(Measure::Full)
     }

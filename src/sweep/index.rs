@@ -204,11 +204,13 @@ fn parse_status(text: &str) -> Option<Status> {
 impl RunsTable {
     pub fn read(dir: &Path) -> Result<Self, DataError> {
         let path = dir.join("runs.csv");
-        let mut r = csv::Reader::from_path(&path).map_err(|e| DataError::Read {
+        // Opened first, so that a missing file is an `io::Error` (NotFound).
+        let file = std::fs::File::open(&path).map_err(|e| DataError::Read {
             path: path.clone(),
             source: e.into(),
             hint: Some(format!("is {} a sweep directory?", dir.display())),
         })?;
+        let mut r = csv::Reader::from_reader(std::io::BufReader::new(file));
         let header: Vec<String> = r
             .headers()
             .map_err(DataError::read(&path))?

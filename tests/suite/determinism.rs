@@ -133,7 +133,7 @@ fn minimal_measurement_moves_the_grains_the_same() {
                 Measure::Minimal
             })
             .unwrap();
-            let (f, l) = (&full.contacts(), &lean.contacts());
+            let (f, l) = (full.contacts(), lean.contacts());
             if measured {
                 assert_eq!(f, l, "step {k}: full sums");
                 assert_eq!(full.rotational_energy(), lean.rotational_energy());

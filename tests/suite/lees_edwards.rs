@@ -7,7 +7,7 @@ use rodflow::{prepare, Config, Simulation};
 use std::collections::BTreeSet;
 
 fn all_pairs_contacts(sim: &Simulation) -> BTreeSet<(u32, u32)> {
-    let p = &sim.particles();
+    let p = sim.particles();
     let mut out = BTreeSet::new();
     for i in 0..p.len() {
         for j in i + 1..p.len() {
@@ -29,7 +29,7 @@ fn all_pairs_contacts(sim: &Simulation) -> BTreeSet<(u32, u32)> {
 }
 
 fn listed_contacts(sim: &Simulation) -> BTreeSet<(u32, u32)> {
-    let p = &sim.particles();
+    let p = sim.particles();
     sim.neighbours()
         .pairs()
         .iter()

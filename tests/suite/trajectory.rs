@@ -51,7 +51,7 @@ fn f(v: &Value) -> f64 {
 /// The frame `g` holds `sim`: positions equal up to a lattice vector of the
 /// tilted box and inside it, orientations, box and tilt.
 fn check_frame(g: &Value, sim: &Simulation, config: &Config) {
-    let b = &sim.domain();
+    let b = sim.domain();
     let n = sim.particles().len();
     assert_eq!(g["N"].as_u64().unwrap() as usize, n);
     let bx: Vec<f64> = g["box"].as_array().unwrap().iter().map(f).collect();
