@@ -145,7 +145,26 @@ struct DriftChunk<'a> {
 
 impl DriftChunk<'_> {
     /// The drift of the chunk: the largest move and its index in the chunk.
-    fn drift(mut self, domain: &LeesEdwardsBox, dt: f64) -> (f64, usize) {
+    /// An AVX2 instance of the same code where the processor has AVX2 (no
+    /// FMA: the same bits), the baseline instance elsewhere.
+    fn drift(self, domain: &LeesEdwardsBox, dt: f64) -> (f64, usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above).
+            return unsafe { self.drift_avx2(domain, dt) };
+        }
+        self.drift_lanes(domain, dt)
+    }
+
+    /// [`DriftChunk::drift_lanes`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn drift_avx2(self, domain: &LeesEdwardsBox, dt: f64) -> (f64, usize) {
+        self.drift_lanes(domain, dt)
+    }
+
+    #[inline(always)]
+    fn drift_lanes(mut self, domain: &LeesEdwardsBox, dt: f64) -> (f64, usize) {
         let n = self.x.len();
         let mut best = (0.0, usize::MAX);
         let groups = n / W * W;
