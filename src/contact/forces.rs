@@ -59,7 +59,7 @@ impl ContactSums {
 }
 
 /// Per-particle velocities at the time of the force evaluation.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Predicted {
     pub velocity: DVec3,
     pub omega: DVec3,
@@ -101,6 +101,23 @@ pub struct ForceScratch {
     spheres: SphereCheck,
     /// Overrides [`MIN_CHUNKS_PER_THREAD`] (tests: 0 always splits).
     pub min_chunks_per_thread: Option<usize>,
+}
+
+impl ForceScratch {
+    /// The velocities at the next evaluation, one per particle (written by
+    /// [`predict`] or `integrate::first_half`).
+    pub fn predicted_mut(&mut self, n: usize) -> &mut [Predicted] {
+        self.predicted.resize(n, Predicted::default());
+        &mut self.predicted
+    }
+
+    /// Follow a reordering of the particles (`Particles::permute`): the new
+    /// entry `k` is the old `order[k]`.
+    pub fn permute_predicted(&mut self, order: &[usize]) {
+        if self.predicted.len() == order.len() {
+            self.predicted = order.iter().map(|&k| self.predicted[k]).collect();
+        }
+    }
 }
 
 /// Ranges of the pair list per worker thread. More ranges balance the load
@@ -175,7 +192,8 @@ impl Disjoint {
 
 /// Evaluate all pairs, write `force`/`torque` of every particle and return
 /// the contact sums (the second half kick with these forces is
-/// `integrate::second_kick`).
+/// `integrate::second_kick_measured`): [`predict`], then
+/// [`evaluate_forces`].
 ///
 /// With [`Measure::Minimal`] only what the step itself needs is summed
 /// (the diagonal of the virial, the contact count, the largest overlap;
@@ -183,6 +201,55 @@ impl Disjoint {
 /// and contact histories are the same bits either way.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_forces<L: ContactLaw>(
+    law: &L,
+    particles: &mut Particles,
+    list: &mut NeighbourList,
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    measure: Measure,
+    scratch: &mut ForceScratch,
+) -> ContactSums {
+    predict(particles, dt, scratch);
+    evaluate_forces(law, particles, list, domain, dt, measure, scratch)
+}
+
+/// The velocities at the evaluation time, once per particle, from the
+/// forces of the last evaluation, which are then cleared for the sums of
+/// the next: `v(t + dt/2) + F(t) dt/2m` (and `w` from `L + T dt/2`)
+/// removes the half-step lag of the velocity-dependent forces. The step
+/// does this inside its drift pass (`integrate::first_half`).
+pub fn predict(particles: &mut Particles, dt: f64, scratch: &mut ForceScratch) {
+    let h = 0.5 * dt;
+    let p = &mut *particles;
+    (
+        (
+            scratch.predicted_mut(p.len()).par_iter_mut(),
+            p.force.par_iter_mut(),
+            p.torque.par_iter_mut(),
+        ),
+        (p.vel.par_iter(), p.ang_mom.par_iter(), p.axis.par_iter()),
+        (
+            p.inv_mass.par_iter(),
+            p.inv_inertia_perp.par_iter(),
+            p.inv_inertia_diff.par_iter(),
+        ),
+    )
+        .into_par_iter()
+        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
+        .for_each(|((out, f, t), (v, l, e), (inv_m, inv_perp, inv_diff))| {
+            *out = Predicted {
+                velocity: *v + *f * (h * inv_m),
+                omega: omega_from(*l + *t * h, *e, *inv_perp, *inv_diff),
+            };
+            *f = DVec3::ZERO;
+            *t = DVec3::ZERO;
+        });
+}
+
+/// [`compute_forces`] after its [`predict`]: `scratch` holds the
+/// velocities at the evaluation time and the forces and torques are zero.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_forces<L: ContactLaw>(
     law: &L,
     particles: &mut Particles,
     list: &mut NeighbourList,
@@ -202,42 +269,14 @@ pub fn compute_forces<L: ContactLaw>(
         list.adjacency_start.len() == n + 1,
         "the neighbour list does not match the particles (rebuild it first)"
     );
+    assert!(
+        scratch.predicted.len() == n,
+        "no predicted velocities for these particles (predict first)"
+    );
     let nchunks = list.pairs.len().div_ceil(PAIR_CHUNK);
     let partial = &mut scratch.partial;
     partial.clear();
     partial.resize(nchunks, ContactSums::default());
-    // Velocities at the evaluation time, once per particle, from the old
-    // forces, which are then cleared for the sums of this evaluation.
-    let h = 0.5 * dt;
-    scratch
-        .predicted
-        .resize(particles.len(), Predicted::default());
-    let p = &mut *particles;
-    (
-        (
-            scratch.predicted.par_iter_mut(),
-            p.force.par_iter_mut(),
-            p.torque.par_iter_mut(),
-        ),
-        (p.vel.par_iter(), p.ang_mom.par_iter(), p.axis.par_iter()),
-        (
-            p.inv_mass.par_iter(),
-            p.inv_inertia_perp.par_iter(),
-            p.inv_inertia_diff.par_iter(),
-        ),
-    )
-        .into_par_iter()
-        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
-        .for_each(|((out, f, t), (v, l, e), (inv_m, inv_perp, inv_diff))| {
-            // `v(t + dt/2) + F(t) dt/2m` (and `w` from `L + T dt/2`):
-            // removes the half-step lag of the velocity-dependent forces.
-            *out = Predicted {
-                velocity: *v + *f * (h * inv_m),
-                omega: omega_from(*l + *t * h, *e, *inv_perp, *inv_diff),
-            };
-            *f = DVec3::ZERO;
-            *t = DVec3::ZERO;
-        });
     let eval = Eval {
         dt,
         measure,

@@ -9,4 +9,4 @@ pub mod rotation;
 pub mod translation;
 
 pub use rotation::free_rotation;
-pub use translation::{drift, kick, second_kick};
+pub use translation::{first_half, second_kick_measured, FirstHalf, Moved};

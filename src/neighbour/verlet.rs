@@ -135,6 +135,19 @@ impl NeighbourList {
             + self.grid.heap_bytes()
     }
 
+    /// The displacements since the last build (to be advanced by the
+    /// drift) and the axes at the last build, for `n` particles. Arrays of
+    /// another length (a list not built for these particles) are reset, and
+    /// the list marked for a rebuild.
+    pub fn moves_mut(&mut self, n: usize) -> (&mut [DVec3], &[DVec3]) {
+        if self.displacement.len() != n || self.axis_ref.len() != n {
+            self.displacement = vec![DVec3::ZERO; n];
+            self.axis_ref = vec![DVec3::Z; n];
+            self.invalidate();
+        }
+        (&mut self.displacement, &self.axis_ref)
+    }
+
     /// Mark the list as not matching the particles (e.g. after they were
     /// re-ordered and the rebuild failed): the next [`Self::needs_rebuild`]
     /// says so, and nothing may evaluate it before.
@@ -163,20 +176,14 @@ impl NeighbourList {
     }
 
     /// Does any listed contact risk being missed at the current state?
-    pub fn needs_rebuild(&self, particles: &Particles, domain: &LeesEdwardsBox) -> bool {
-        if self.adjacency_start.len() != particles.len() + 1 {
+    /// `since_build` is the largest `|u| + h |e - e_ref|` over the particles
+    /// (the non-affine displacement and the turn of the axis ends since the
+    /// last build, [`Self::moves_mut`]), which the drift pass measures.
+    pub fn needs_rebuild(&self, since_build: f64, particles: usize, domain: &LeesEdwardsBox) -> bool {
+        if self.adjacency_start.len() != particles + 1 {
             return true;
         }
-        let max_move = (
-            self.displacement.par_iter(),
-            particles.axis.par_iter(),
-            self.axis_ref.par_iter(),
-            particles.half_length.par_iter(),
-        )
-            .into_par_iter()
-            .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
-            .map(|(u, e, e0, h)| u.length() + h * (*e - *e0).length())
-            .reduce(|| 0.0, f64::max);
+        let max_move = since_build;
         let l = domain.lengths().to_array();
         // Largest relative change of a distance under the affine rescaling.
         let strain: f64 = (0..3)

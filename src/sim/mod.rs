@@ -10,13 +10,15 @@
 //! 3. **box control**: barostat: rescale the controlled sides and positions
 //!    by `exp(rate dt)` from the last measured pressure (`v_x` follows the
 //!    mean flow);
+//!
+//!    (1 to 3, with the velocities the forces will need, are one pass over
+//!    the particles: `integrate::first_half`.)
 //! 4. **neighbours**: rebuild the pair list if the skin may be exhausted;
 //! 5. **forces**: evaluate every pair (contact law, history, dissipation,
 //!    virial) and gather forces and torques per particle;
-//! 6. **kick**: second half kick with the new forces
-//!    (`integrate::second_kick`);
-//! 7. **measurement**: kinetic stress (needed by the barostat) and the
-//!    step's stress tensor.
+//! 6. **kick**: second half kick with the new forces, and in the same pass
+//!    the kinetic stress (needed by the barostat) of the step's stress
+//!    tensor (`integrate::second_kick_measured`).
 //!
 //! Observers and writers (time series, summaries) run outside the step on
 //! their own schedule and only read the state.
@@ -25,10 +27,11 @@ pub mod stress;
 pub mod timers;
 
 use crate::contact::forces::ForceScratch;
+use crate::contact::forces::evaluate_forces;
 use crate::contact::{compute_forces, ContactSums, LinearSpringDashpot, Measure};
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
-use crate::integrate;
+use crate::integrate::{self, FirstHalf};
 use crate::neighbour::NeighbourList;
 use crate::particles::Particles;
 use serde::{Deserialize, Serialize};
@@ -191,23 +194,39 @@ impl Simulation {
         // during the drift are wrapped with the offset of the new time.
         self.domain.advance_offset(dt);
         self.strain += self.domain.shear_rate * dt;
-        integrate::kick(&mut self.particles, 0.5 * dt);
-        let (moved, who) = integrate::drift(
+        // Kick, drift, the barostat's rescaling (from the last measured
+        // pressure) and the velocities the forces need: one pass.
+        let rescale = self.box_rescaling();
+        let n = self.particles.len();
+        let (displacement, axis_ref) = self.neighbours.moves_mut(n);
+        let moved = integrate::first_half(
             &mut self.particles,
-            &mut self.neighbours.displacement,
+            FirstHalf {
+                displacement,
+                axis_ref,
+                predicted: self.scratch_pairs.predicted_mut(n),
+                rescale,
+            },
             &self.domain,
             dt,
         );
         lap.lap(&mut self.timers.integration);
-        if !(moved <= self.neighbours.skin) {
-            return Err(self.displacement_error(moved, who));
+        if let Some(scale) = rescale {
+            self.domain.lx *= scale.x;
+            self.domain.ly *= scale.y;
+            self.domain.lz *= scale.z;
+            self.domain.offset *= scale.x;
         }
-
-        self.control_pressure();
+        if !(moved.step <= self.neighbours.skin) {
+            return Err(self.displacement_error(moved.step, moved.who));
+        }
         self.neighbours.time_since_build += dt;
         lap.lap(&mut self.timers.box_control);
 
-        if self.neighbours.needs_rebuild(&self.particles, &self.domain) {
+        if self
+            .neighbours
+            .needs_rebuild(moved.since_build, n, &self.domain)
+        {
             let steps = (self.neighbours.time_since_build / dt).round();
             self.neighbours.adapt_skin(steps);
             self.neighbours.build(&self.particles, &self.domain)?;
@@ -215,11 +234,12 @@ impl Simulation {
             if self.neighbours.builds % SORT_EVERY_BUILDS == 0 {
                 let order = self.neighbours.spatial_order(&self.particles, &self.domain);
                 self.reorder(&order)?;
+                self.scratch_pairs.permute_predicted(&order);
             }
         }
         lap.lap(&mut self.timers.neighbours);
 
-        self.contacts = compute_forces(
+        self.contacts = evaluate_forces(
             &self.law,
             &mut self.particles,
             &mut self.neighbours,
@@ -229,13 +249,24 @@ impl Simulation {
             &mut self.scratch_pairs,
         );
         lap.lap(&mut self.timers.forces);
-        integrate::second_kick(&mut self.particles, 0.5 * dt);
+        // The second half kick and the kinetic stress in one pass.
+        let full = measure == Measure::Full;
+        let (kinetic, erot) = integrate::second_kick_measured(
+            &mut self.particles,
+            0.5 * dt,
+            &self.domain,
+            full,
+            &mut self.scratch_kinetic,
+        );
+        self.kinetic = kinetic;
+        if full {
+            self.rotational_energy = erot;
+        }
         lap.lap(&mut self.timers.integration);
         if !(self.contacts.max_overlap <= self.max_overlap) {
             return Err(self.overlap_error());
         }
 
-        self.measure_kinetic(measure);
         self.step += 1;
         self.time += dt;
         lap.lap(&mut self.timers.measurement);
@@ -276,56 +307,33 @@ impl Simulation {
         self.measure();
     }
 
+    /// The kinetic stress and rotational energy of the current state (the
+    /// step computes them in its second half kick).
     fn measure(&mut self) {
-        self.measure_kinetic(Measure::Full);
-    }
-
-    fn measure_kinetic(&mut self, measure: Measure) {
-        let full = measure == Measure::Full;
-        let (k, erot) = kinetic_tensor(
-            &self.particles,
-            &self.domain,
-            full,
-            &mut self.scratch_kinetic,
-        );
+        let (k, erot) = kinetic_tensor(&self.particles, &self.domain, true, &mut self.scratch_kinetic);
         self.kinetic = k;
-        if full {
-            self.rotational_energy = erot;
-        }
+        self.rotational_energy = erot;
     }
 
-    /// Rescale the controlled box sides and positions by `exp(rate dt)`.
-    fn control_pressure(&mut self) {
+    /// The barostat's scale factors of the box sides for this step,
+    /// `exp(rate dt)` from the last measured pressure (`None`: no change).
+    /// The step applies them to the positions in its drift pass
+    /// (`integrate::FirstHalf::rescale`) and then to the box.
+    fn box_rescaling(&self) -> Option<glam::DVec3> {
         let p = match self.barostat.mode {
-            BarostatMode::Off => return,
+            BarostatMode::Off => return None,
             BarostatMode::Y => self.pressure_yy(),
             BarostatMode::Isotropic => self.pressure(),
         };
         let rate = self.barostat.strain_rate(p);
         if rate == 0.0 {
-            return;
+            return None;
         }
         let s = (rate * self.dt).exp();
-        let scale = match self.barostat.mode {
+        Some(match self.barostat.mode {
             BarostatMode::Y => glam::DVec3::new(1.0, s, 1.0),
             _ => glam::DVec3::splat(s),
-        };
-        self.domain.lx *= scale.x;
-        self.domain.ly *= scale.y;
-        self.domain.lz *= scale.z;
-        self.domain.offset *= scale.x;
-        // Affine rescaling about y = 0; v_x follows the mean flow at the new
-        // height so that the velocity relative to the mean flow is unchanged.
-        let gd = self.domain.shear_rate;
-        for (x, v) in self
-            .particles
-            .pos
-            .iter_mut()
-            .zip(self.particles.vel.iter_mut())
-        {
-            v.x += gd * (scale.y - 1.0) * x.y;
-            *x *= scale;
-        }
+        })
     }
 
     /// Cauchy stress of the last step (contact part from the last force

@@ -9,11 +9,14 @@
 
 use crate::domain::LeesEdwardsBox;
 use crate::particles::Particles;
+use glam::DVec3;
 use rayon::prelude::*;
 
 pub type Tensor = [[f64; 3]; 3];
 
-const CHUNK: usize = 1024;
+/// Particles per chunk of the sums (fixed: the sums do not depend on the
+/// thread count).
+pub const CHUNK: usize = 1024;
 
 /// `sum_i m_i v*_a v*_b` and the translational and rotational kinetic
 /// energies (translational relative to the mean flow), summed in fixed
@@ -34,25 +37,45 @@ pub fn kinetic_tensor(
         .enumerate()
         .for_each(|(c, (t, erot))| {
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                let v = (p.vel[i] - domain.streaming_velocity(p.pos[i])).to_array();
-                let m = p.mass[i];
-                if !full {
-                    for a in 0..3 {
-                        t[a][a] += m * v[a] * v[a];
-                    }
-                    continue;
-                }
-                for a in 0..3 {
-                    for b in 0..3 {
-                        t[a][b] += m * v[a] * v[b];
-                    }
-                }
-                *erot += p.rotational_energy(i);
+                let v = p.vel[i] - domain.streaming_velocity(p.pos[i]);
+                add_particle((t, erot), v, p.mass[i], (p.ang_mom[i], p.omega[i]), full);
             }
         });
+    sum_partial(partial)
+}
+
+/// Add particle `i` (velocity relative to the mean flow `v`, mass `m`,
+/// angular momentum and velocity `(l, w)`) to a chunk's sums of
+/// [`kinetic_tensor`]: the diagonal only without `full`, else every entry
+/// and the rotational energy `L.w / 2`.
+#[inline(always)]
+pub fn add_particle(
+    (t, erot): (&mut Tensor, &mut f64),
+    v: DVec3,
+    m: f64,
+    (l, w): (DVec3, DVec3),
+    full: bool,
+) {
+    let v = v.to_array();
+    if !full {
+        for a in 0..3 {
+            t[a][a] += m * v[a] * v[a];
+        }
+        return;
+    }
+    for a in 0..3 {
+        for b in 0..3 {
+            t[a][b] += m * v[a] * v[b];
+        }
+    }
+    *erot += 0.5 * l.dot(w);
+}
+
+/// The chunks' sums of [`kinetic_tensor`] added in chunk order.
+pub fn sum_partial(partial: &[(Tensor, f64)]) -> (Tensor, f64) {
     let mut total = [[0.0; 3]; 3];
     let mut erot = 0.0;
-    for (t, e) in partial.iter() {
+    for (t, e) in partial {
         add(&mut total, t);
         erot += e;
     }
