@@ -355,16 +355,12 @@ fn law_phase<L: ContactLaw>(
         let (ri, rj) = (p.radius4(i), p.radius4(j));
         let reach = ri + rj;
         let dist = sep.length_squared().sqrt();
-        let mut normal = sep / dist;
         let degenerate = !dist.gt(1e-12 * reach);
-        if degenerate.any() {
-            for k in 0..W {
-                if degenerate.lane(k) {
-                    let n = degenerate_normal(p.axis[i.0[k]], p.axis[j.0[k]]);
-                    (normal.x.0[k], normal.y.0[k], normal.z.0[k]) = (n.x, n.y, n.z);
-                }
-            }
-        }
+        let normal = if degenerate.any() {
+            degenerate_normals(p, i, j, degenerate, sep / dist)
+        } else {
+            sep / dist
+        };
         let overlap = reach - dist;
         // Contact point, relative to the centre of i: p_j + (R_j - delta/2) n.
         let arm_i = if p.spheres {
@@ -437,9 +433,24 @@ fn law_phase<L: ContactLaw>(
     }
 }
 
+/// `normal` with the lanes of pairs whose axes intersect (distance ~0,
+/// `degenerate`) replaced by [`degenerate_normal`]. Out of line and pure:
+/// lanes written in place in the kernel made the compiler keep the normal
+/// in memory.
+#[cold]
+#[inline(never)]
+fn degenerate_normals(p: &PairView, i: Checked, j: Checked, degenerate: M4, normal: V4) -> V4 {
+    V4::from_fn(|k| {
+        if degenerate.lane(k) {
+            degenerate_normal(p.axis[i.0[k]], p.axis[j.0[k]])
+        } else {
+            normal.lane(k)
+        }
+    })
+}
+
 /// The normal of a pair whose axes intersect (distance ~0): any direction
 /// normal to both axes.
-#[cold]
 fn degenerate_normal(ei: DVec3, ej: DVec3) -> DVec3 {
     let c = ei.cross(ej);
     if c.length_squared() > 1e-24 {

@@ -7,7 +7,7 @@
 //! pressure control. This is the only place that knows about boundaries:
 //! [`LeesEdwardsBox::minimum_image`] and [`LeesEdwardsBox::wrap`].
 
-use crate::lanes::{F4, V4, W};
+use crate::lanes::{F4, M4, V4};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -152,18 +152,31 @@ fn nearest_multiple4(x: F4, l: f64) -> F4 {
     // Inside [-3h, 3h): 1 from h on, -1 below -h, else 0 (the scalar
     // branches' values; a NaN is outside).
     let inside = x.ge(lo3) & x.lt(hi3);
-    let mut m = x.ge(hi).select(
-        F4::splat(1.0),
-        x.lt(lo).select(F4::splat(-1.0), F4::splat(0.0)),
-    );
-    if !inside.all() {
-        for k in 0..W {
-            if !inside.lane(k) {
-                m.0[k] = (x.0[k] / l).round();
-            }
-        }
+    let zero = F4::splat(0.0);
+    // Two selects against zero and a sum (1 + 0, 0 + -1, 0 + 0: the same
+    // values), which LLVM keeps in vector registers; a chained select kept
+    // them too, but not with the fallback written into `m` lane by lane.
+    let m = x.ge(hi).select(F4::splat(1.0), zero) + x.lt(lo).select(F4::splat(-1.0), zero);
+    if inside.all() {
+        m
+    } else {
+        rounded_outside(x, l, inside, m)
     }
-    m
+}
+
+/// [`nearest_multiple4`]'s lanes outside `[-3h, 3h)`: `round(x / l)`. Out
+/// of line and pure (values in, values out): written into the caller's
+/// lanes in place, it made the compiler keep them in memory, one by one.
+#[cold]
+#[inline(never)]
+fn rounded_outside(x: F4, l: f64, inside: M4, m: F4) -> F4 {
+    F4::from_fn(|k| {
+        if inside.lane(k) {
+            m.0[k]
+        } else {
+            (x.0[k] / l).round()
+        }
+    })
 }
 
 /// `floor(x / l)`, by comparisons when `-l <= x < 2 l` (a coordinate after
