@@ -197,6 +197,7 @@ fn floor_multiple(x: f64, l: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::W;
     use approx::assert_relative_eq;
 
     #[test]
