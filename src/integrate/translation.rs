@@ -175,7 +175,7 @@ pub fn first_half(
                     h,
                 };
                 let mut moved = chunk.run(domain, rescale, dt);
-                moved.who = c * MIN_LEN + moved.who;
+                moved.who += c * MIN_LEN;
                 moved
             },
         )
