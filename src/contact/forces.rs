@@ -65,6 +65,22 @@ pub struct Predicted {
     pub omega: DVec3,
 }
 
+impl Predicted {
+    /// Half a kick `h` ahead of `(v, L)` with the forces of the last
+    /// evaluation: `v + F h/m` and `w` from `L + T h` (axis `e`).
+    #[inline(always)]
+    pub fn ahead(
+        h: f64,
+        (v, f, inv_m): (DVec3, DVec3, f64),
+        (l, t, e, inv_perp, inv_diff): (DVec3, DVec3, DVec3, f64, f64),
+    ) -> Self {
+        Predicted {
+            velocity: v + f * (h * inv_m),
+            omega: omega_from(l + t * h, e, inv_perp, inv_diff),
+        }
+    }
+}
+
 /// What one evaluation is asked for.
 #[derive(Clone, Copy, Debug)]
 struct Eval {
@@ -92,7 +108,7 @@ impl SphereCheck {
     }
 }
 
-/// Reusable buffers of [`compute_forces`].
+/// Reusable buffers of [`evaluate_forces`].
 #[derive(Clone, Debug, Default)]
 pub struct ForceScratch {
     partial: Vec<ContactSums>,
@@ -190,29 +206,6 @@ impl Disjoint {
     }
 }
 
-/// Evaluate all pairs, write `force`/`torque` of every particle and return
-/// the contact sums (the second half kick with these forces is
-/// `integrate::second_kick_measured`): [`predict`], then
-/// [`evaluate_forces`].
-///
-/// With [`Measure::Minimal`] only what the step itself needs is summed
-/// (the diagonal of the virial, the contact count, the largest overlap;
-/// the other sums are zero) and the pairs' `power` is left as it was: the forces, torques
-/// and contact histories are the same bits either way.
-#[allow(clippy::too_many_arguments)]
-pub fn compute_forces<L: ContactLaw>(
-    law: &L,
-    particles: &mut Particles,
-    list: &mut NeighbourList,
-    domain: &LeesEdwardsBox,
-    dt: f64,
-    measure: Measure,
-    scratch: &mut ForceScratch,
-) -> ContactSums {
-    predict(particles, dt, scratch);
-    evaluate_forces(law, particles, list, domain, dt, measure, scratch)
-}
-
 /// The velocities at the evaluation time, once per particle, from the
 /// forces of the last evaluation, which are then cleared for the sums of
 /// the next: `v(t + dt/2) + F(t) dt/2m` (and `w` from `L + T dt/2`)
@@ -237,17 +230,22 @@ pub fn predict(particles: &mut Particles, dt: f64, scratch: &mut ForceScratch) {
         .into_par_iter()
         .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
         .for_each(|((out, f, t), (v, l, e), (inv_m, inv_perp, inv_diff))| {
-            *out = Predicted {
-                velocity: *v + *f * (h * inv_m),
-                omega: omega_from(*l + *t * h, *e, *inv_perp, *inv_diff),
-            };
+            *out = Predicted::ahead(h, (*v, *f, *inv_m), (*l, *t, *e, *inv_perp, *inv_diff));
             *f = DVec3::ZERO;
             *t = DVec3::ZERO;
         });
 }
 
-/// [`compute_forces`] after its [`predict`]: `scratch` holds the
-/// velocities at the evaluation time and the forces and torques are zero.
+/// Evaluate all pairs, write `force`/`torque` of every particle and return
+/// the contact sums (the second half kick with these forces is
+/// `integrate::second_kick_measured`). Before it, [`predict`] (or the
+/// step's drift pass, `integrate::first_half`) has put the velocities at
+/// the evaluation time into `scratch` and cleared the forces and torques.
+///
+/// With [`Measure::Minimal`] only what the step itself needs is summed
+/// (the diagonal of the virial, the contact count, the largest overlap;
+/// the other sums are zero) and the pairs' `power` is left as it was: the forces, torques
+/// and contact histories are the same bits either way.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_forces<L: ContactLaw>(
     law: &L,

@@ -7,6 +7,6 @@ pub mod kernel;
 pub mod law;
 
 pub use crate::neighbour::pair::Pair;
-pub use forces::{compute_forces, ContactSums};
+pub use forces::{evaluate_forces, predict, ContactSums};
 pub use kernel::Measure;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};

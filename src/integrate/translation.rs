@@ -344,15 +344,11 @@ impl DriftChunk<'_> {
             self.v[i].x += domain.shear_rate * (scale.y - 1.0) * x.y;
             *x *= scale;
         }
-        self.pred[i] = Predicted {
-            velocity: self.v[i] + self.f[i] * (h * self.inv_m[i]),
-            omega: omega_from(
-                self.l[i] + self.t[i] * h,
-                self.e[i],
-                self.inv_perp[i],
-                self.inv_diff[i],
-            ),
-        };
+        self.pred[i] = Predicted::ahead(
+            h,
+            (self.v[i], self.f[i], self.inv_m[i]),
+            (self.l[i], self.t[i], self.e[i], self.inv_perp[i], self.inv_diff[i]),
+        );
         self.f[i] = DVec3::ZERO;
         self.t[i] = DVec3::ZERO;
         self.u[i].length() + self.h[i] * (self.e[i] - self.e_ref[i]).length()

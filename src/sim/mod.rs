@@ -27,8 +27,7 @@ pub mod stress;
 pub mod timers;
 
 use crate::contact::forces::ForceScratch;
-use crate::contact::forces::evaluate_forces;
-use crate::contact::{compute_forces, ContactSums, LinearSpringDashpot, Measure};
+use crate::contact::{evaluate_forces, predict, ContactSums, LinearSpringDashpot, Measure};
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::integrate::{self, FirstHalf};
@@ -149,7 +148,8 @@ impl Simulation {
         };
         sim.particles.update_derived();
         sim.neighbours.build(&sim.particles, &sim.domain)?;
-        sim.contacts = compute_forces(
+        predict(&mut sim.particles, sim.dt, &mut sim.scratch_pairs);
+        sim.contacts = evaluate_forces(
             &sim.law,
             &mut sim.particles,
             &mut sim.neighbours,
