@@ -513,13 +513,18 @@ fn fig6(d: &Data) -> Vec<Panel> {
         "C(t)",
     );
     for (c, &m) in spread(&mups, 3).iter().enumerate() {
+        // The legend names each friction once, on its first curve drawn
+        // (the dashed one when the low-I run is not there).
+        let mut labelled = false;
         for (k, &i) in [i0, i1].iter().enumerate() {
             if k == 1 && i1 == i0 {
                 continue;
             }
             if let Some(r) = d.find(a2, m, i) {
                 let pts = d.column(r, "velocity_autocorrelation.csv", "strain_lag", "C");
-                let s = Series::line(if k == 0 { mup_label(m) } else { String::new() }, c, pts);
+                let label = if labelled { String::new() } else { mup_label(m) };
+                labelled = true;
+                let s = Series::line(label, c, pts);
                 dp.series.push(if k == 1 { s.dashed() } else { s });
             }
         }
