@@ -115,12 +115,7 @@ pub struct Moved {
 /// The same bits as these stages one after the other over all particles.
 /// The drift runs four particles at a time in SIMD lanes (the bits of the
 /// scalar formulas, see `crate::lanes`), the last few one by one.
-pub fn first_half(
-    p: &mut Particles,
-    out: FirstHalf,
-    domain: &LeesEdwardsBox,
-    dt: f64,
-) -> Moved {
+pub fn first_half(p: &mut Particles, out: FirstHalf, domain: &LeesEdwardsBox, dt: f64) -> Moved {
     let n = p.len();
     assert!(
         out.displacement.len() == n && out.axis_ref.len() == n && out.predicted.len() == n,
@@ -156,7 +151,10 @@ pub fn first_half(
         .with_min_len(PARTICLES_PER_TASK / MIN_LEN)
         .enumerate()
         .map(
-            |(c, ((x, v, u, pred), (q, e, w, l), (f, t, inv_m, e_ref), (inv_perp, inv_diff, h)))| {
+            |(
+                c,
+                ((x, v, u, pred), (q, e, w, l), (f, t, inv_m, e_ref), (inv_perp, inv_diff, h)),
+            )| {
                 let chunk = DriftChunk {
                     x,
                     v,
@@ -347,7 +345,13 @@ impl DriftChunk<'_> {
         self.pred[i] = Predicted::ahead(
             h,
             (self.v[i], self.f[i], self.inv_m[i]),
-            (self.l[i], self.t[i], self.e[i], self.inv_perp[i], self.inv_diff[i]),
+            (
+                self.l[i],
+                self.t[i],
+                self.e[i],
+                self.inv_perp[i],
+                self.inv_diff[i],
+            ),
         );
         self.f[i] = DVec3::ZERO;
         self.t[i] = DVec3::ZERO;
@@ -416,7 +420,11 @@ mod tests {
                 p.torque[k] = DVec3::new(-0.05, 0.01 * f, 0.2);
             }
         }
-        let e_ref: Vec<DVec3> = a.axis.iter().map(|e| (*e + 0.01 * DVec3::X).normalize()).collect();
+        let e_ref: Vec<DVec3> = a
+            .axis
+            .iter()
+            .map(|e| (*e + 0.01 * DVec3::X).normalize())
+            .collect();
         let (mut ua, mut ub) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
         let (mut pa, mut pb) = (vec![Predicted::default(); n], vec![Predicted::default(); n]);
         let rescale = Some(DVec3::new(1.0, 1.0 + 1e-4, 1.0));

@@ -179,7 +179,12 @@ impl NeighbourList {
     /// `since_build` is the largest `|u| + h |e - e_ref|` over the particles
     /// (the non-affine displacement and the turn of the axis ends since the
     /// last build, [`Self::moves_mut`]), which the drift pass measures.
-    pub fn needs_rebuild(&self, since_build: f64, particles: usize, domain: &LeesEdwardsBox) -> bool {
+    pub fn needs_rebuild(
+        &self,
+        since_build: f64,
+        particles: usize,
+        domain: &LeesEdwardsBox,
+    ) -> bool {
         if self.adjacency_start.len() != particles + 1 {
             return true;
         }

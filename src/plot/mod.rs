@@ -522,7 +522,11 @@ fn fig6(d: &Data) -> Vec<Panel> {
             }
             if let Some(r) = d.find(a2, m, i) {
                 let pts = d.column(r, "velocity_autocorrelation.csv", "strain_lag", "C");
-                let label = if labelled { String::new() } else { mup_label(m) };
+                let label = if labelled {
+                    String::new()
+                } else {
+                    mup_label(m)
+                };
                 labelled = true;
                 let s = Series::line(label, c, pts);
                 dp.series.push(if k == 1 { s.dashed() } else { s });

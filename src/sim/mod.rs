@@ -310,7 +310,12 @@ impl Simulation {
     /// The kinetic stress and rotational energy of the current state (the
     /// step computes them in its second half kick).
     fn measure(&mut self) {
-        let (k, erot) = kinetic_tensor(&self.particles, &self.domain, true, &mut self.scratch_kinetic);
+        let (k, erot) = kinetic_tensor(
+            &self.particles,
+            &self.domain,
+            true,
+            &mut self.scratch_kinetic,
+        );
         self.kinetic = k;
         self.rotational_energy = erot;
     }
