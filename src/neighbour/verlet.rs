@@ -176,19 +176,13 @@ impl NeighbourList {
     }
 
     /// Does any listed contact risk being missed at the current state?
-    /// `since_build` is the largest `|u| + h |e - e_ref|` over the particles
+    /// `max_move` is the largest `|u| + h |e - e_ref|` over the particles
     /// (the non-affine displacement and the turn of the axis ends since the
     /// last build, [`Self::moves_mut`]), which the drift pass measures.
-    pub fn needs_rebuild(
-        &self,
-        since_build: f64,
-        particles: usize,
-        domain: &LeesEdwardsBox,
-    ) -> bool {
+    pub fn needs_rebuild(&self, max_move: f64, particles: usize, domain: &LeesEdwardsBox) -> bool {
         if self.adjacency_start.len() != particles + 1 {
             return true;
         }
-        let max_move = since_build;
         let l = domain.lengths().to_array();
         // Largest relative change of a distance under the affine rescaling.
         let strain: f64 = (0..3)

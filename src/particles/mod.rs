@@ -228,12 +228,6 @@ impl Particles {
         }
     }
 
-    /// Rotational kinetic energy of particle `i`: `L.w / 2`.
-    #[inline]
-    pub fn rotational_energy(&self, i: usize) -> f64 {
-        0.5 * self.ang_mom[i].dot(self.omega[i])
-    }
-
     /// Reorder the particles: the new particle `k` is the old `order[k]`.
     pub fn permute(&mut self, order: &[usize]) {
         fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
