@@ -956,13 +956,9 @@ impl Simulation {
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut overlaps, mut fn_, mut ft, mut sliding) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for pair in self
-            .sim
-            .neighbours()
-            .pairs()
-            .iter()
-            .filter(|q| q.touching())
-        {
+        let list = self.sim.neighbours();
+        let touching = list.pairs().iter().zip(list.details());
+        for (pair, detail) in touching.filter(|(q, _)| q.touching()) {
             let (i, j) = (pair.i as usize, pair.j as usize);
             let (dr, _) = dom.minimum_image(p.pos()[i] - p.pos()[j]);
             let cp = rodflow::geometry::closest_points(
@@ -979,16 +975,16 @@ impl Simulation {
             } else {
                 glam::DVec3::ZERO
             };
-            let f_n = pair.force.dot(n) * n;
+            let f_n = detail.force.dot(n) * n;
             pairs.push([i as u32, j as u32]);
             ids.push([p.id()[i], p.id()[j]]);
             branch.push(dr.to_array());
             normals.push(n.to_array());
-            points.push((p.pos()[i] + pair.arm_i).to_array());
-            arms.push(pair.arm_i.to_array());
+            points.push((p.pos()[i] + detail.arm_i).to_array());
+            arms.push(detail.arm_i.to_array());
             overlaps.push(p.radius()[i] + p.radius()[j] - dist);
             fn_.push(f_n.to_array());
-            ft.push((pair.force - f_n).to_array());
+            ft.push((detail.force - f_n).to_array());
             sliding.push(pair.sliding());
         }
         let m = pairs.len();

@@ -3,14 +3,14 @@
 //! evaluation, in list order. On several threads the list is cut into one
 //! range per thread; a particle whose pairs all lie in one range is summed
 //! by that range's task, the others (with pairs in two ranges: about a
-//! fifth at N = 1e4, two threads) gather theirs from the pair records
-//! afterwards, in list order too. No atomics and no thread-dependent
+//! fifth at N = 1e4, two threads) gather theirs afterwards, in list order
+//! too, from what their pairs left in a scratch array. No atomics and no thread-dependent
 //! summation order, so results are bit-identical for any number of threads.
 
-use super::kernel::{evaluate_pairs, Measure, PairView};
+use super::kernel::{evaluate_pairs, Handover, Measure, PairView};
 use super::law::ContactLaw;
 use crate::domain::LeesEdwardsBox;
-use crate::neighbour::pair::Pair;
+use crate::neighbour::pair::{Pair, PairDetail};
 use crate::neighbour::NeighbourList;
 use crate::particles::{omega_from, Particles};
 use glam::DVec3;
@@ -157,6 +157,10 @@ struct Ownership {
     owner: Vec<u32>,
     /// Particles with pairs in several ranges, by increasing index.
     boundary: Vec<u32>,
+    /// What each touching pair with a particle in `boundary` handed over
+    /// (force, torque on `i`, torque on `j`), written during the
+    /// evaluation for the gather after it; other entries are stale.
+    handed: Vec<[DVec3; 3]>,
 }
 
 const NO_PAIRS: u32 = u32::MAX;
@@ -170,7 +174,7 @@ impl Ownership {
         }
         self.owner.clear();
         self.owner.resize(n, NO_PAIRS);
-        for (k, pair) in list.pairs.iter().enumerate() {
+        for (k, pair) in list.pairs.state.iter().enumerate() {
             let r = (k / range_len) as u32;
             for q in [pair.i as usize, pair.j as usize] {
                 let o = &mut self.owner[q];
@@ -184,25 +188,35 @@ impl Ownership {
         self.boundary.clear();
         self.boundary
             .extend((0..n as u32).filter(|&k| self.owner[k as usize] == SEVERAL_RANGES));
+        self.handed.resize(list.pairs.len(), [DVec3::ZERO; 3]);
         self.made_for = Some(key);
     }
 }
 
-/// A particle array written from several tasks at disjoint indices
-/// (cleared to zero before: adding to zero is setting).
+/// An array written from several tasks at disjoint indices (the particle
+/// arrays are cleared to zero before: adding to zero is setting).
 #[derive(Clone, Copy)]
-struct Disjoint(*mut DVec3);
+struct Disjoint<T>(*mut T);
 // SAFETY: only used for writes at indices that one task owns (see
 // `scatter_parallel`).
-unsafe impl Send for Disjoint {}
-unsafe impl Sync for Disjoint {}
+unsafe impl<T> Send for Disjoint<T> {}
+unsafe impl<T> Sync for Disjoint<T> {}
 
-impl Disjoint {
+impl Disjoint<DVec3> {
     /// # Safety
     /// `k` is in bounds and no other task accesses entry `k` meanwhile.
     #[inline]
     unsafe fn add(&self, k: usize, v: DVec3) {
         *self.0.add(k) += v;
+    }
+}
+
+impl<T> Disjoint<T> {
+    /// # Safety
+    /// `k` is in bounds and no other task accesses entry `k` meanwhile.
+    #[inline]
+    unsafe fn set(&self, k: usize, v: T) {
+        *self.0.add(k) = v;
     }
 }
 
@@ -290,7 +304,7 @@ pub fn evaluate_forces<L: ContactLaw>(
         scatter_serial(
             law,
             particles,
-            &mut list.pairs,
+            (&mut list.pairs.state, &mut list.pairs.detail),
             &scratch.predicted,
             domain,
             eval,
@@ -305,7 +319,7 @@ pub fn evaluate_forces<L: ContactLaw>(
             law,
             particles,
             list,
-            (&scratch.predicted, &scratch.ownership),
+            (&scratch.predicted, &mut scratch.ownership),
             domain,
             eval,
             (partial, per),
@@ -319,15 +333,16 @@ pub fn evaluate_forces<L: ContactLaw>(
 /// range gets its forces added by that range's task as the pairs are
 /// evaluated (in list order, as on one thread); the others (with pairs in
 /// several ranges, a minority after the spatial sorting) gather theirs
-/// from the pair records afterwards, in the order of their adjacency list,
-/// which is list order too: every particle's sums are those of the serial
-/// path, bit for bit, for any number of threads and ranges.
+/// afterwards from what their pairs handed over (kept in
+/// `Ownership::handed`), in the order of their adjacency list, which is
+/// list order too: every particle's sums are those of the serial path,
+/// bit for bit, for any number of threads and ranges.
 #[allow(clippy::too_many_arguments)]
 fn scatter_parallel<L: ContactLaw>(
     law: &L,
     particles: &mut Particles,
     list: &mut NeighbourList,
-    (predicted, ownership): (&[Predicted], &Ownership),
+    (predicted, ownership): (&[Predicted], &mut Ownership),
     domain: &LeesEdwardsBox,
     eval: Eval,
     (partial, per): (&mut [ContactSums], usize),
@@ -337,36 +352,44 @@ fn scatter_parallel<L: ContactLaw>(
         Disjoint(particles.torque.as_mut_ptr()),
     );
     let view = PairView::of(particles, eval.spheres);
-    let owner = &ownership.owner;
-    list.pairs
-        .par_chunks_mut(per * PAIR_CHUNK)
+    let (owner, range_len) = (&ownership.owner, per * PAIR_CHUNK);
+    assert_eq!(ownership.handed.len(), list.pairs.len());
+    let handed = Disjoint(ownership.handed.as_mut_ptr());
+    let pairs = &mut list.pairs;
+    pairs
+        .state
+        .par_chunks_mut(range_len)
+        .zip(pairs.detail.par_chunks_mut(range_len))
         .zip(partial.par_chunks_mut(per))
         .enumerate()
-        .for_each(|(r, (pairs, sums))| {
-            let r = r as u32;
-            evaluate_chunks(
-                law,
-                &view,
-                predicted,
-                domain,
-                eval,
-                (pairs, sums),
-                |k, f, t| {
-                    if owner[k] == r {
-                        // SAFETY: `owner` maps each particle to one value, so
-                        // `owner[k] == r` holds for at most one range `r` and
-                        // only that range's task writes entry `k` (`k < n`,
-                        // the length of `owner`, `force` and `torque`); nothing
-                        // else touches these arrays during this loop.
-                        unsafe {
-                            force.add(k, f);
-                            torque.add(k, t);
-                        }
+        .for_each(|(r, (records, sums))| {
+            let (base, r) = (r * range_len, r as u32);
+            evaluate_chunks(law, &view, predicted, domain, eval, (records, sums), |h| {
+                let (oi, oj) = (owner[h.i], owner[h.j]);
+                // SAFETY: `owner` maps each particle to one value, so
+                // `owner[k] == r` holds for at most one range `r` and only
+                // that range's task writes entry `k` (`k < n`, the length
+                // of `owner`, `force` and `torque`); nothing else touches
+                // these arrays during this loop.
+                unsafe {
+                    if oi == r {
+                        force.add(h.i, h.force);
+                        torque.add(h.i, h.torque_i);
                     }
-                },
-            );
+                    if oj == r {
+                        force.add(h.j, -h.force);
+                        torque.add(h.j, h.torque_j);
+                    }
+                }
+                if oi == SEVERAL_RANGES || oj == SEVERAL_RANGES {
+                    // SAFETY: the pair at `base + h.pair` lies in this
+                    // range alone (`< pairs`, the length of `handed`).
+                    unsafe { handed.set(base + h.pair, [h.force, h.torque_i, h.torque_j]) };
+                }
+            });
         });
-    let (pairs, start, adj) = (&list.pairs, &list.adjacency_start, &list.adjacency);
+    let (state, start, adj) = (&list.pairs.state, &list.adjacency_start, &list.adjacency);
+    let handed = &ownership.handed;
     ownership
         .boundary
         .par_iter()
@@ -375,16 +398,18 @@ fn scatter_parallel<L: ContactLaw>(
             let k = k as usize;
             let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
             for &entry in &adj[start[k] as usize..start[k + 1] as usize] {
-                let pair = &pairs[(entry >> 1) as usize];
-                if !pair.touching() {
+                let at = (entry >> 1) as usize;
+                if !state[at].touching() {
                     continue;
                 }
+                let [f, torque_i, torque_j] = handed[at];
+                // `x + (-y)` is `x - y`: the bits of the serial path.
                 if entry & 1 == 0 {
-                    fs += pair.force;
-                    ts += pair.arm_i.cross(pair.force);
+                    fs += f;
+                    ts += torque_i;
                 } else {
-                    fs -= pair.force;
-                    ts -= pair.arm_j.cross(pair.force);
+                    fs -= f;
+                    ts += torque_j;
                 }
             }
             // SAFETY: the boundary list holds each particle once, none of
@@ -414,7 +439,7 @@ fn sum_chunks(partial: &[ContactSums]) -> ContactSums {
 fn scatter_serial<L: ContactLaw>(
     law: &L,
     particles: &mut Particles,
-    pairs: &mut [Pair],
+    records: (&mut [Pair], &mut [PairDetail]),
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
     eval: Eval,
@@ -432,10 +457,12 @@ fn scatter_serial<L: ContactLaw>(
         predicted,
         domain,
         eval,
-        (pairs, partial),
-        |k, f, t| {
-            force[k] += f;
-            torque[k] += t;
+        (records, partial),
+        |h| {
+            force[h.i] += h.force;
+            torque[h.i] += h.torque_i;
+            force[h.j] += -h.force;
+            torque[h.j] += h.torque_j;
         },
     );
     particles.force = force;
@@ -443,10 +470,10 @@ fn scatter_serial<L: ContactLaw>(
     sum_chunks(partial)
 }
 
-/// Evaluate `pairs` chunk by chunk of [`PAIR_CHUNK`] (the sums of chunk
-/// `c` into `sums[c]`) and hand every touching pair's contributions to
-/// `add(particle, force, torque)` in list order, `i` then `j` (`x + (-y)`
-/// is `x - y` exactly: the same bits as subtracting the pair's force).
+/// Evaluate the pairs (both records) chunk by chunk of [`PAIR_CHUNK`]
+/// (the sums of chunk `c` into `sums[c]`) and hand every touching pair's
+/// [`Handover`] to `add` in list order (its `pair` counted from the
+/// start of `records`).
 #[inline]
 fn evaluate_chunks<L: ContactLaw>(
     law: &L,
@@ -454,11 +481,15 @@ fn evaluate_chunks<L: ContactLaw>(
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
     eval: Eval,
-    (pairs, sums): (&mut [Pair], &mut [ContactSums]),
-    mut add: impl FnMut(usize, DVec3, DVec3),
+    ((pairs, details), sums): ((&mut [Pair], &mut [PairDetail]), &mut [ContactSums]),
+    mut add: impl FnMut(Handover),
 ) {
-    for (chunk, s) in pairs.chunks_mut(PAIR_CHUNK).zip(sums.iter_mut()) {
+    let chunks = pairs
+        .chunks_mut(PAIR_CHUNK)
+        .zip(details.chunks_mut(PAIR_CHUNK));
+    for (c, ((chunk, detail), s)) in chunks.zip(sums.iter_mut()).enumerate() {
         let mut local = ContactSums::default();
+        let base = c * PAIR_CHUNK;
         evaluate_pairs(
             law,
             view,
@@ -466,9 +497,14 @@ fn evaluate_chunks<L: ContactLaw>(
             domain,
             eval.dt,
             eval.measure,
-            chunk,
+            (chunk, detail),
             &mut local,
-            &mut add,
+            |h| {
+                add(Handover {
+                    pair: base + h.pair,
+                    ..h
+                })
+            },
         );
         *s = local;
     }

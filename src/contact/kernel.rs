@@ -25,7 +25,7 @@ use super::law::{ContactLanes, ContactLaw};
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::segment::closest_points4;
 use crate::lanes::{F4, M4, V4, W};
-use crate::neighbour::pair::{Pair, SLIDING, TOUCHING};
+use crate::neighbour::pair::{Pair, PairDetail, SLIDING, TOUCHING};
 use crate::particles::Particles;
 use glam::DVec3;
 
@@ -138,6 +138,19 @@ pub enum Measure {
     Minimal,
 }
 
+/// What one touching pair hands over to its particles: `force` and
+/// `torque_i` to `i`, `-force` and `torque_j` to `j`.
+#[derive(Clone, Copy, Debug)]
+pub struct Handover {
+    /// Position of the pair in the slice given to [`evaluate_pairs`].
+    pub pair: usize,
+    pub i: usize,
+    pub j: usize,
+    pub force: DVec3,
+    pub torque_i: DVec3,
+    pub torque_j: DVec3,
+}
+
 /// The touching pairs of one batch between the two phases, in list order.
 struct Touching {
     len: usize,
@@ -172,8 +185,9 @@ impl Touching {
 }
 
 /// Evaluate `pairs` in order (see the module documentation), calling
-/// `add(particle, force, torque)` for `i`, then `j`, of every touching
-/// pair in list order.
+/// `add` with the [`Handover`] of every touching pair in list order.
+/// `details` (the pairs' second records, same length) are written only
+/// with [`Measure::Full`].
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_pairs<L: ContactLaw>(
@@ -183,10 +197,11 @@ pub fn evaluate_pairs<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     measure: Measure,
-    pairs: &mut [Pair],
+    (pairs, details): (&mut [Pair], &mut [PairDetail]),
     sums: &mut ContactSums,
-    add: impl FnMut(usize, DVec3, DVec3),
+    add: impl FnMut(Handover),
 ) {
+    assert_eq!(pairs.len(), details.len(), "the two records of the pairs");
     // The law phase gathers `predicted` without bounds checks.
     assert!(
         predicted.len() >= p.n,
@@ -196,10 +211,30 @@ pub fn evaluate_pairs<L: ContactLaw>(
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2 (checked just above).
         unsafe {
-            return evaluate_pairs_avx2(law, p, predicted, domain, dt, measure, pairs, sums, add);
+            return evaluate_pairs_avx2(
+                law,
+                p,
+                predicted,
+                domain,
+                dt,
+                measure,
+                (pairs, details),
+                sums,
+                add,
+            );
         }
     }
-    evaluate_pairs_lanes(law, p, predicted, domain, dt, measure, pairs, sums, add)
+    evaluate_pairs_lanes(
+        law,
+        p,
+        predicted,
+        domain,
+        dt,
+        measure,
+        (pairs, details),
+        sums,
+        add,
+    )
 }
 
 /// [`evaluate_pairs_lanes`] compiled for AVX2 (no FMA: the same bits).
@@ -213,11 +248,21 @@ unsafe fn evaluate_pairs_avx2<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     measure: Measure,
-    pairs: &mut [Pair],
+    (pairs, details): (&mut [Pair], &mut [PairDetail]),
     sums: &mut ContactSums,
-    add: impl FnMut(usize, DVec3, DVec3),
+    add: impl FnMut(Handover),
 ) {
-    evaluate_pairs_lanes(law, p, predicted, domain, dt, measure, pairs, sums, add)
+    evaluate_pairs_lanes(
+        law,
+        p,
+        predicted,
+        domain,
+        dt,
+        measure,
+        (pairs, details),
+        sums,
+        add,
+    )
 }
 
 #[inline(always)]
@@ -229,12 +274,13 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     measure: Measure,
-    pairs: &mut [Pair],
+    (pairs, details): (&mut [Pair], &mut [PairDetail]),
     sums: &mut ContactSums,
-    mut add: impl FnMut(usize, DVec3, DVec3),
+    mut add: impl FnMut(Handover),
 ) {
     let mut touching = Touching::new();
-    for batch in pairs.chunks_mut(BATCH) {
+    let batches = pairs.chunks_mut(BATCH).zip(details.chunks_mut(BATCH));
+    for (b, (batch, detail)) in batches.enumerate() {
         touching.len = 0;
         if p.spheres {
             geometry::<true>(p, domain, batch, &mut touching);
@@ -242,7 +288,16 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
             geometry::<false>(p, domain, batch, &mut touching);
         }
         law_phase(
-            law, p, predicted, domain, dt, measure, batch, &touching, sums, &mut add,
+            law,
+            p,
+            predicted,
+            domain,
+            dt,
+            measure,
+            (b * BATCH, batch, detail),
+            &touching,
+            sums,
+            &mut add,
         );
     }
 }
@@ -308,9 +363,7 @@ fn geometry<const SPHERES: bool>(
                 if pair.flags != 0 || pair.prepaid != 0.0 {
                     pair.flags = 0;
                     pair.prepaid = 0.0;
-                    pair.power = 0.0;
                     pair.spring = DVec3::ZERO;
-                    pair.force = DVec3::ZERO;
                 }
             } else {
                 let n = out.len;
@@ -339,10 +392,10 @@ fn law_phase<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     measure: Measure,
-    batch: &mut [Pair],
+    (base, batch, detail): (usize, &mut [Pair], &mut [PairDetail]),
     tb: &Touching,
     sums: &mut ContactSums,
-    add: &mut impl FnMut(usize, DVec3, DVec3),
+    add: &mut impl FnMut(Handover),
 ) {
     let len = tb.len;
     for g in (0..len).step_by(W) {
@@ -398,14 +451,15 @@ fn law_phase<L: ContactLaw>(
             let pair = &mut batch[at[k]];
             let force = f.lane(k);
             pair.spring = spring.lane(k);
-            pair.force = force;
             pair.prepaid = out.prepay_next.0[k];
-            pair.arm_i = arm_i.lane(k);
-            pair.arm_j = arm_j.lane(k);
             pair.flags = TOUCHING | if out.sliding.lane(k) { SLIDING } else { 0 };
             let l = dr.lane(k).to_array();
             if measure == Measure::Full {
-                pair.power = power.0[k] as f32;
+                let d = &mut detail[at[k]];
+                d.force = force;
+                d.arm_i = arm_i.lane(k);
+                d.arm_j = arm_j.lane(k);
+                d.power = power.0[k] as f32;
                 let f = force.to_array();
                 for a in 0..3 {
                     for b in 0..3 {
@@ -425,10 +479,16 @@ fn law_phase<L: ContactLaw>(
             sums.contacts += 1;
             if relative_overlap.0[k] > sums.max_overlap {
                 sums.max_overlap = relative_overlap.0[k];
-                sums.max_overlap_key = pair.key;
+                sums.max_overlap_key = detail[at[k]].key;
             }
-            add(i.0[k], force, torque_i.lane(k));
-            add(j.0[k], -force, torque_j.lane(k));
+            add(Handover {
+                pair: base + at[k],
+                i: i.0[k],
+                j: j.0[k],
+                force,
+                torque_i: torque_i.lane(k),
+                torque_j: torque_j.lane(k),
+            });
         }
     }
 }

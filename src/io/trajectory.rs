@@ -47,7 +47,7 @@ pub fn create(path: &std::path::Path) -> std::io::Result<GsdWriter> {
 /// Number of touching pairs of each particle (by index).
 pub fn contact_numbers(sim: &Simulation) -> Vec<u32> {
     let mut z = vec![0u32; sim.particles.len()];
-    for pair in sim.neighbours.pairs.iter().filter(|p| p.touching()) {
+    for (pair, _) in sim.neighbours.pairs.touching() {
         z[pair.i as usize] += 1;
         z[pair.j as usize] += 1;
     }

@@ -13,7 +13,7 @@
 //! rebuilt when `2 max_i(...) + (gamma_dot t + sum_axes max(|L/L^0 - 1|, |ln L/L^0|)) r_list >= skin`.
 
 use super::history;
-use super::pair::Pair;
+use super::pair::{Pair, PairDetail, PairList};
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::closest_points;
 use crate::neighbour::CellGrid;
@@ -35,7 +35,7 @@ pub const MIN_ADAPTIVE_SKIN: f64 = 0.02;
 pub struct NeighbourList {
     /// Candidate pairs in the order of their first particle's index (then
     /// the second's); each carries its tangential history.
-    pub(crate) pairs: Vec<Pair>,
+    pub(crate) pairs: PairList,
     /// `adjacency[adjacency_start[p]..adjacency_start[p+1]]` lists the
     /// pairs of particle `p` as `2 * pair + role` (`role` 0: `p` is `i`).
     pub(crate) adjacency_start: Vec<u32>,
@@ -56,7 +56,7 @@ pub struct NeighbourList {
     #[serde(skip)]
     grid: CellGrid,
     #[serde(skip)]
-    scratch: Vec<Pair>,
+    scratch: PairList,
     #[serde(skip)]
     counts: Vec<u32>,
     /// The new pairs of each chunk of particles, found in one pass and
@@ -85,7 +85,13 @@ pub enum NeighbourError {
 impl NeighbourList {
     /// The candidate pairs, each with its contact state and history.
     pub fn pairs(&self) -> &[Pair] {
-        &self.pairs
+        &self.pairs.state
+    }
+
+    /// What the last measured force evaluation found for each pair (same
+    /// order as [`Self::pairs`]): its identity, force, arms and power.
+    pub fn details(&self) -> &[PairDetail] {
+        &self.pairs.detail
     }
 
     /// The current skin (adaptive unless fixed).
@@ -124,10 +130,12 @@ impl NeighbourList {
     /// Bytes held by the list, its history, the grid and scratch buffers.
     pub fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
-        (self.pairs.capacity()
-            + self.scratch.capacity()
+        (self.pairs.state.capacity()
+            + self.scratch.state.capacity()
             + self.chunk_pairs.iter().map(Vec::capacity).sum::<usize>())
             * size_of::<Pair>()
+            + (self.pairs.detail.capacity() + self.scratch.detail.capacity())
+                * size_of::<PairDetail>()
             + 4 * (self.adjacency_start.capacity()
                 + self.adjacency.capacity()
                 + self.counts.capacity())
@@ -227,12 +235,7 @@ impl NeighbourList {
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                     let start = out.len();
                     for_each_partner(grid, particles, domain, skin, r_list, i, |j| {
-                        out.push(Pair::new(
-                            i as u32,
-                            j as u32,
-                            particles.id[i],
-                            particles.id[j],
-                        ));
+                        out.push(Pair::new(i as u32, j as u32));
                     });
                     out[start..].sort_unstable_by_key(|p| p.j);
                 }
@@ -246,10 +249,16 @@ impl NeighbourList {
         let total: usize = self.chunk_pairs.iter().map(Vec::len).sum();
         let mut new = std::mem::take(&mut self.scratch);
         new.clear();
-        new.reserve(total);
+        new.state.reserve(total);
         for chunk in &self.chunk_pairs {
-            new.extend_from_slice(chunk);
+            new.state.extend_from_slice(chunk);
         }
+        let id = &particles.id;
+        new.detail.extend(
+            new.state
+                .iter()
+                .map(|p| PairDetail::new(id[p.i as usize], id[p.j as usize])),
+        );
         // The list stays in particle-index order (spatially coherent after
         // the Morton re-sorting); the history is matched by key.
         self.lost_contacts += history::transfer(&self.pairs, &mut new, &mut self.keys) as u64;
@@ -270,7 +279,7 @@ impl NeighbourList {
     fn build_adjacency(&mut self, n: usize) {
         self.adjacency_start.clear();
         self.adjacency_start.resize(n + 1, 0);
-        for p in &self.pairs {
+        for p in &self.pairs.state {
             self.adjacency_start[p.i as usize + 1] += 1;
             self.adjacency_start[p.j as usize + 1] += 1;
         }
@@ -280,7 +289,7 @@ impl NeighbourList {
         self.adjacency.resize(2 * self.pairs.len(), 0);
         self.counts.clear();
         self.counts.extend_from_slice(&self.adjacency_start[..n]);
-        for (k, p) in self.pairs.iter().enumerate() {
+        for (k, p) in self.pairs.state.iter().enumerate() {
             for (role, q) in [(0, p.i), (1, p.j)] {
                 let slot = &mut self.counts[q as usize];
                 self.adjacency[*slot as usize] = 2 * k as u32 + role;
@@ -305,17 +314,20 @@ impl NeighbourList {
                 return Err(format!("adaptive skin range [{lo}, {hi}]"));
             }
         }
-        for (k, p) in self.pairs.iter().enumerate() {
+        if self.pairs.detail.len() != self.pairs.len() {
+            return Err("the pair list's two records differ in length".into());
+        }
+        for (k, (p, d)) in self.pairs.state.iter().zip(&self.pairs.detail).enumerate() {
             let (i, j) = (p.i as usize, p.j as usize);
             if i >= n || j >= n || i == j {
                 return Err(format!("pair {k} joins particles {i} and {j} of {n}"));
             }
-            if p.key != super::pair::pair_key(id[i], id[j]) {
+            if d.key != super::pair::pair_key(id[i], id[j]) {
                 return Err(format!(
                     "pair {k}: its key is not that of particles {i} and {j}"
                 ));
             }
-            let finite = [p.spring, p.force, p.arm_i, p.arm_j]
+            let finite = [p.spring, d.force, d.arm_i, d.arm_j]
                 .iter()
                 .all(|v| v.is_finite())
                 && p.prepaid.is_finite();
@@ -338,7 +350,7 @@ impl NeighbourList {
         }
         for (q, w) in self.adjacency_start.windows(2).enumerate() {
             for &e in &self.adjacency[w[0] as usize..w[1] as usize] {
-                let pair = self.pairs.get((e >> 1) as usize);
+                let pair = self.pairs.state.get((e >> 1) as usize);
                 let ok = pair.is_some_and(|p| (if e & 1 == 0 { p.i } else { p.j }) as usize == q);
                 if !ok {
                     return Err(format!(
@@ -358,7 +370,7 @@ impl NeighbourList {
 
     /// Number of touching pairs after the last force evaluation.
     pub fn contact_count(&self) -> usize {
-        self.pairs.iter().filter(|p| p.touching()).count()
+        self.pairs.state.iter().filter(|p| p.touching()).count()
     }
 }
 

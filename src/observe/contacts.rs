@@ -68,11 +68,11 @@ pub fn contact_stats(sim: &Simulation) -> ContactStats {
     let mu = sim.law.friction;
     let mut edges = Vec::new();
     let (mut belt, mut sliding, mut zeta_sum, mut zeta_n) = (0usize, 0usize, 0.0, 0usize);
-    for pair in sim.neighbours.pairs.iter().filter(|c| c.touching()) {
+    for (pair, detail) in sim.neighbours.pairs.touching() {
         let (i, j) = (pair.i as usize, pair.j as usize);
         edges.push((i, j));
-        belt += on_belt(pair.arm_i, p.axis[i], p.half_length[i]) as usize;
-        belt += on_belt(pair.arm_j, p.axis[j], p.half_length[j]) as usize;
+        belt += on_belt(detail.arm_i, p.axis[i], p.half_length[i]) as usize;
+        belt += on_belt(detail.arm_j, p.axis[j], p.half_length[j]) as usize;
         sliding += pair.sliding() as usize;
         if mu > 0.0 {
             let (dr, _) = sim.domain.minimum_image(p.pos[i] - p.pos[j]);
@@ -81,9 +81,9 @@ pub fn contact_stats(sim: &Simulation) -> ContactStats {
             let len = sep.length();
             if len > 0.0 {
                 let normal = sep / len;
-                let fn_ = pair.force.dot(normal);
+                let fn_ = detail.force.dot(normal);
                 if fn_ > 0.0 {
-                    let ft = (pair.force - fn_ * normal).length();
+                    let ft = (detail.force - fn_ * normal).length();
                     zeta_sum += ft / (mu * fn_);
                     zeta_n += 1;
                 }

@@ -90,15 +90,15 @@ impl SurfaceMap {
     /// Add the contacts of the current state.
     pub fn add(&mut self, sim: &Simulation) {
         let p = &sim.particles;
-        for pair in sim.neighbours.pairs.iter().filter(|c| c.touching()) {
+        for (pair, detail) in sim.neighbours.pairs.touching() {
             for (k, arm, force) in [
-                (pair.i as usize, pair.arm_i, pair.force),
-                (pair.j as usize, pair.arm_j, -pair.force),
+                (pair.i as usize, detail.arm_i, detail.force),
+                (pair.j as usize, detail.arm_j, -detail.force),
             ] {
                 let inv = p.orient[k].inverse();
                 let e = self.element(inv * arm, p.half_length[k]);
                 self.force[e] += inv * force;
-                self.power[e] += 0.5 * pair.power as f64;
+                self.power[e] += 0.5 * detail.power as f64;
                 self.hits[e] += 1;
             }
         }

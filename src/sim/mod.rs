@@ -282,7 +282,7 @@ impl Simulation {
             new_index[old] = k as u32;
         }
         self.particles.permute(order);
-        for pair in &mut self.neighbours.pairs {
+        for pair in &mut self.neighbours.pairs.state {
             pair.i = new_index[pair.i as usize];
             pair.j = new_index[pair.j as usize];
         }

@@ -105,6 +105,10 @@ fn parallel_force_paths_match_the_serial_one() {
                 s.neighbours().pairs() == serial.neighbours().pairs(),
                 "pairs, {what}"
             );
+            assert!(
+                s.neighbours().details() == serial.neighbours().details(),
+                "pair details, {what}"
+            );
             assert!(s.contacts() == serial.contacts(), "contact sums, {what}");
         }
     }
@@ -136,6 +140,17 @@ fn minimal_measurement_moves_the_grains_the_same() {
             let (f, l) = (full.contacts(), lean.contacts());
             if measured {
                 assert_eq!(f, l, "step {k}: full sums");
+                // What observers read: the details of the touching pairs.
+                let touching = |s: &rodflow::Simulation| {
+                    let list = s.neighbours();
+                    list.pairs()
+                        .iter()
+                        .zip(list.details())
+                        .filter(|(p, _)| p.touching())
+                        .map(|(p, d)| (*p, *d))
+                        .collect::<Vec<_>>()
+                };
+                assert!(touching(&full) == touching(&lean), "step {k}: details");
                 assert_eq!(full.rotational_energy(), lean.rotational_energy());
                 continue;
             }
@@ -152,12 +167,10 @@ fn minimal_measurement_moves_the_grains_the_same() {
             full.particles() == lean.particles(),
             "alpha {alpha}: particles differ"
         );
-        let strip = |s: &rodflow::Simulation| {
-            let mut p = s.neighbours().pairs().to_vec();
-            p.iter_mut().for_each(|p| p.power = 0.0);
-            p
-        };
-        assert!(strip(&full) == strip(&lean), "alpha {alpha}: pairs differ");
+        assert!(
+            full.neighbours().pairs() == lean.neighbours().pairs(),
+            "alpha {alpha}: pairs differ"
+        );
         assert_eq!(full.domain(), lean.domain());
     }
 }

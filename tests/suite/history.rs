@@ -22,8 +22,9 @@ fn reordering_particles_keeps_springs_and_dynamics() {
             .neighbours()
             .pairs()
             .iter()
-            .filter(|p| p.touching())
-            .map(|p| (p.key, p.spring.to_array()))
+            .zip(s.neighbours().details())
+            .filter(|(p, _)| p.touching())
+            .map(|(p, d)| (d.key, p.spring.to_array()))
             .collect();
         v.sort_by_key(|x| x.0);
         v
