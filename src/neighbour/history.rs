@@ -1,50 +1,59 @@
 //! Carry the tangential springs from an old pair list to a new one.
 //!
-//! The lists are in particle-index order (for memory locality of the force
-//! loop); the touching pairs of the old list and all pairs of the new one
-//! are sorted by their key (particle identities) in scratch arrays and
-//! merged in one pass. Every pair in contact at a rebuild is in the new list
-//! (its distance is below the list cutoff), so no history is lost.
+//! Both lists hold the current particle indices (a re-sorting of the
+//! particles renumbers the old list's pairs, `Simulation::reorder`), and a
+//! pair is oriented the same way in both (`i` has the smaller identity), so
+//! a pair is the same contact in both lists exactly when its `(i, j)` is.
+//! A new list is in `(i, j)` order (built particle by particle, partners by
+//! index); the touching pairs of the old one are collected and sorted by
+//! `(i, j)`, which costs one pass when the particles were not re-sorted
+//! since the old list was built (the sort finds them in order), and the
+//! two are merged in one pass. Every pair in contact at a rebuild is in the
+//! new list (its distance is below the list cutoff), so no history is lost.
 
 use super::pair::PairList;
+
+/// `(i, j)` as one number, ordered as the pairs of a new list.
+#[inline]
+fn index_key(i: u32, j: u32) -> u64 {
+    ((i as u64) << 32) | j as u64
+}
 
 /// Copy the state (`spring`, `flags`, `prepaid`) and the last measured
 /// force and arms of pairs present in both lists. Returns the number of
 /// touching pairs that were *not* found in the new list (always 0 for a
 /// correct neighbour search; reported for diagnostics).
 pub fn transfer(old: &PairList, new: &mut PairList, keys: &mut KeyScratch) -> usize {
-    // Only pairs with a history need a partner; both sides sorted by key.
+    debug_assert!(
+        new.state
+            .windows(2)
+            .all(|w| index_key(w[0].i, w[0].j) < index_key(w[1].i, w[1].j)),
+        "a new list is in (i, j) order"
+    );
+    // Only pairs with a history need a partner.
     keys.old.clear();
     keys.old.extend(
         old.state
             .iter()
-            .zip(&old.detail)
             .enumerate()
-            .filter(|(_, (p, _))| p.flags != 0)
-            .map(|(k, (_, d))| (d.key, k as u32)),
+            .filter(|(_, p)| p.flags != 0)
+            .map(|(k, p)| (index_key(p.i, p.j), k as u32)),
     );
     keys.old.sort_unstable();
-    keys.new.clear();
-    keys.new.extend(
-        new.detail
-            .iter()
-            .enumerate()
-            .map(|(k, d)| (d.key, k as u32)),
-    );
-    keys.new.sort_unstable();
     let mut lost = 0;
     let mut k = 0;
     for &(key, at) in &keys.old {
-        while k < keys.new.len() && keys.new[k].0 < key {
+        let new_key = |k: usize| index_key(new.state[k].i, new.state[k].j);
+        while k < new.len() && new_key(k) < key {
             k += 1;
         }
-        if k < keys.new.len() && keys.new[k].0 == key {
-            let (from, to) = (at as usize, keys.new[k].1 as usize);
-            let (p, q) = (&old.state[from], &mut new.state[to]);
+        if k < new.len() && new_key(k) == key {
+            let from = at as usize;
+            let (p, q) = (&old.state[from], &mut new.state[k]);
             q.spring = p.spring;
             q.flags = p.flags;
             q.prepaid = p.prepaid;
-            let (p, q) = (&old.detail[from], &mut new.detail[to]);
+            let (p, q) = (&old.detail[from], &mut new.detail[k]);
             q.force = p.force;
             q.arm_i = p.arm_i;
             q.arm_j = p.arm_j;
@@ -55,11 +64,10 @@ pub fn transfer(old: &PairList, new: &mut PairList, keys: &mut KeyScratch) -> us
     lost
 }
 
-/// Reusable `(key, position)` buffers of [`transfer`].
+/// Reusable `((i, j), position)` buffer of [`transfer`].
 #[derive(Clone, Debug, Default)]
 pub struct KeyScratch {
     old: Vec<(u64, u32)>,
-    new: Vec<(u64, u32)>,
 }
 
 #[cfg(test)]
@@ -87,8 +95,13 @@ mod tests {
         old.detail[1].force = DVec3::Z;
         old.state[2].spring = DVec3::Y;
         old.state[2].flags = 1;
-        // New list: indices changed (re-sorted), pair (0,1) gone, (1,2) new.
-        let mut new = list(&[(5, 7, 0, 3), (6, 9, 1, 2), (8, 7, 2, 3)]);
+        // The particles re-sorted (old index 0 is now 5, 1 is 6, 2 is 8,
+        // 3 is 7, the old list renumbered), pair (0,1) gone, (1,2) new.
+        let renumber = [5, 6, 8, 7];
+        for p in &mut old.state {
+            (p.i, p.j) = (renumber[p.i as usize], renumber[p.j as usize]);
+        }
+        let mut new = list(&[(5, 7, 0, 3), (6, 8, 1, 2), (8, 7, 2, 3)]);
         let lost = transfer(&old, &mut new, &mut KeyScratch::default());
         assert_eq!(lost, 0);
         let by_key = |a, b| {
