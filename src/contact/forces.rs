@@ -147,24 +147,28 @@ const RANGES_PER_THREAD: usize = 1;
 /// not faster than one).
 pub const MIN_CHUNKS_PER_THREAD: usize = 8;
 
-/// Which range of the pair list holds all the pairs of each particle.
+/// Which range of the pair list holds the first pairs of each particle,
+/// and which particles have pairs in later ranges too.
 #[derive(Clone, Debug, Default)]
 struct Ownership {
     /// `(builds of the list, pairs, pairs per range, particles)` it was
     /// made for.
     made_for: Option<(u64, usize, usize, usize)>,
-    /// Range index, [`NO_PAIRS`] or [`SEVERAL_RANGES`].
+    /// The range of the particle's first pair ([`FIRST`] bits), with
+    /// [`LATER`] set if it has pairs in later ranges; [`NO_PAIRS`].
     owner: Vec<u32>,
     /// Particles with pairs in several ranges, by increasing index.
     boundary: Vec<u32>,
-    /// What each touching pair with a particle in `boundary` handed over
-    /// (force, torque on `i`, torque on `j`), written during the
-    /// evaluation for the gather after it; other entries are stale.
+    /// What each touching pair handed over (force, torque on `i`, torque
+    /// on `j`) if one of its particles has its first pair in an earlier
+    /// range, written during the evaluation for the gather after it; other
+    /// entries are stale.
     handed: Vec<[DVec3; 3]>,
 }
 
-const NO_PAIRS: u32 = u32::MAX;
-const SEVERAL_RANGES: u32 = u32::MAX - 1;
+const FIRST: u32 = u32::MAX >> 1;
+const LATER: u32 = !FIRST;
+const NO_PAIRS: u32 = FIRST;
 
 impl Ownership {
     fn update(&mut self, list: &NeighbourList, n: usize, range_len: usize) {
@@ -180,14 +184,14 @@ impl Ownership {
                 let o = &mut self.owner[q];
                 if *o == NO_PAIRS {
                     *o = r;
-                } else if *o != r {
-                    *o = SEVERAL_RANGES;
+                } else if *o & FIRST != r {
+                    *o |= LATER;
                 }
             }
         }
         self.boundary.clear();
         self.boundary
-            .extend((0..n as u32).filter(|&k| self.owner[k as usize] == SEVERAL_RANGES));
+            .extend((0..n as u32).filter(|&k| self.owner[k as usize] & LATER != 0));
         self.handed.resize(list.pairs.len(), [DVec3::ZERO; 3]);
         self.made_for = Some(key);
     }
@@ -217,6 +221,16 @@ impl<T> Disjoint<T> {
     #[inline]
     unsafe fn set(&self, k: usize, v: T) {
         *self.0.add(k) = v;
+    }
+
+    /// # Safety
+    /// `k` is in bounds and no other task writes entry `k` meanwhile.
+    #[inline]
+    unsafe fn get(&self, k: usize) -> T
+    where
+        T: Copy,
+    {
+        *self.0.add(k)
     }
 }
 
@@ -329,12 +343,12 @@ pub fn evaluate_forces<L: ContactLaw>(
 }
 
 /// Several threads: the pair list is cut into ranges of `per` chunks,
-/// evaluated as parallel tasks. A particle whose pairs all lie in one
-/// range gets its forces added by that range's task as the pairs are
-/// evaluated (in list order, as on one thread); the others (with pairs in
-/// several ranges, a minority after the spatial sorting) gather theirs
-/// afterwards from what their pairs handed over (kept in
-/// `Ownership::handed`), in the order of their adjacency list, which is
+/// evaluated as parallel tasks. Each particle gets the contributions of
+/// the range of its first pair added by that range's task as the pairs
+/// are evaluated (in list order, from zero, as on one thread); those of
+/// later ranges (for particles with pairs in several ranges, a minority
+/// after the spatial sorting) are kept in `Ownership::handed` and added
+/// afterwards, in the order of the particle's adjacency list, which is
 /// list order too: every particle's sums are those of the serial path,
 /// bit for bit, for any number of threads and ranges.
 #[allow(clippy::too_many_arguments)]
@@ -365,9 +379,9 @@ fn scatter_parallel<L: ContactLaw>(
         .for_each(|(r, (records, sums))| {
             let (base, r) = (r * range_len, r as u32);
             evaluate_chunks(law, &view, predicted, domain, eval, (records, sums), |h| {
-                let (oi, oj) = (owner[h.i], owner[h.j]);
+                let (oi, oj) = (owner[h.i] & FIRST, owner[h.j] & FIRST);
                 // SAFETY: `owner` maps each particle to one value, so
-                // `owner[k] == r` holds for at most one range `r` and only
+                // `owner[k] & FIRST == r` holds for one range `r` and only
                 // that range's task writes entry `k` (`k < n`, the length
                 // of `owner`, `force` and `torque`); nothing else touches
                 // these arrays during this loop.
@@ -381,7 +395,9 @@ fn scatter_parallel<L: ContactLaw>(
                         torque.add(h.j, h.torque_j);
                     }
                 }
-                if oi == SEVERAL_RANGES || oj == SEVERAL_RANGES {
+                // A particle of this pair had its first pair in an
+                // earlier range: it has `LATER` set and gathers this one.
+                if oi != r || oj != r {
                     // SAFETY: the pair at `base + h.pair` lies in this
                     // range alone (`< pairs`, the length of `handed`).
                     unsafe { handed.set(base + h.pair, [h.force, h.torque_i, h.torque_j]) };
@@ -396,8 +412,15 @@ fn scatter_parallel<L: ContactLaw>(
         .with_min_len(64)
         .for_each(|&k| {
             let k = k as usize;
-            let (mut fs, mut ts) = (DVec3::ZERO, DVec3::ZERO);
-            for &entry in &adj[start[k] as usize..start[k + 1] as usize] {
+            // The pairs after the first range of `k`, in list order, added
+            // to what that range summed.
+            let later = ((owner[k] & FIRST) as usize + 1) * range_len;
+            let entries = &adj[start[k] as usize..start[k + 1] as usize];
+            let first_later = entries.partition_point(|&e| ((e >> 1) as usize) < later);
+            // SAFETY: the boundary list holds each particle once; nothing
+            // else reads or writes its entries meanwhile.
+            let (mut fs, mut ts) = unsafe { (force.get(k), torque.get(k)) };
+            for &entry in &entries[first_later..] {
                 let at = (entry >> 1) as usize;
                 if !state[at].touching() {
                     continue;
@@ -412,11 +435,10 @@ fn scatter_parallel<L: ContactLaw>(
                     ts += torque_j;
                 }
             }
-            // SAFETY: the boundary list holds each particle once, none of
-            // them written by the loop above (their owner is no range).
+            // SAFETY: as above.
             unsafe {
-                force.add(k, fs);
-                torque.add(k, ts);
+                force.set(k, fs);
+                torque.set(k, ts);
             }
         });
     sum_chunks(partial)
