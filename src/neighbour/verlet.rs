@@ -260,7 +260,7 @@ impl NeighbourList {
                 .map(|p| PairDetail::new(id[p.i as usize], id[p.j as usize])),
         );
         // The list stays in particle-index order (spatially coherent after
-        // the Morton re-sorting); the history is matched by key.
+        // the Morton re-sorting); the history is matched by `(i, j)`.
         self.lost_contacts += history::transfer(&self.pairs, &mut new, &mut self.keys) as u64;
         std::mem::swap(&mut self.pairs, &mut new);
         self.scratch = new;
