@@ -197,11 +197,15 @@ pub fn evaluate_pairs<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     measure: Measure,
-    (pairs, details): (&mut [Pair], &mut [PairDetail]),
+    records: (&mut [Pair], &mut [PairDetail]),
     sums: &mut ContactSums,
     add: impl FnMut(Handover),
 ) {
-    assert_eq!(pairs.len(), details.len(), "the two records of the pairs");
+    assert_eq!(
+        records.0.len(),
+        records.1.len(),
+        "the two records of the pairs"
+    );
     // The law phase gathers `predicted` without bounds checks.
     assert!(
         predicted.len() >= p.n,
@@ -211,30 +215,10 @@ pub fn evaluate_pairs<L: ContactLaw>(
     if std::is_x86_feature_detected!("avx2") {
         // SAFETY: the processor has AVX2 (checked just above).
         unsafe {
-            return evaluate_pairs_avx2(
-                law,
-                p,
-                predicted,
-                domain,
-                dt,
-                measure,
-                (pairs, details),
-                sums,
-                add,
-            );
+            return evaluate_pairs_avx2(law, p, predicted, domain, dt, measure, records, sums, add);
         }
     }
-    evaluate_pairs_lanes(
-        law,
-        p,
-        predicted,
-        domain,
-        dt,
-        measure,
-        (pairs, details),
-        sums,
-        add,
-    )
+    evaluate_pairs_lanes(law, p, predicted, domain, dt, measure, records, sums, add)
 }
 
 /// [`evaluate_pairs_lanes`] compiled for AVX2 (no FMA: the same bits).
@@ -248,21 +232,11 @@ unsafe fn evaluate_pairs_avx2<L: ContactLaw>(
     domain: &LeesEdwardsBox,
     dt: f64,
     measure: Measure,
-    (pairs, details): (&mut [Pair], &mut [PairDetail]),
+    records: (&mut [Pair], &mut [PairDetail]),
     sums: &mut ContactSums,
     add: impl FnMut(Handover),
 ) {
-    evaluate_pairs_lanes(
-        law,
-        p,
-        predicted,
-        domain,
-        dt,
-        measure,
-        (pairs, details),
-        sums,
-        add,
-    )
+    evaluate_pairs_lanes(law, p, predicted, domain, dt, measure, records, sums, add)
 }
 
 #[inline(always)]

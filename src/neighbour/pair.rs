@@ -155,26 +155,26 @@ impl Serialize for PairList {
 impl<'de> Deserialize<'de> for PairList {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         let records = Vec::<Record>::deserialize(d)?;
-        let state = records
+        let (state, detail) = records
             .iter()
-            .map(|r| Pair {
-                i: r.i,
-                j: r.j,
-                spring: r.spring,
-                prepaid: r.prepaid,
-                flags: r.flags,
+            .map(|r| {
+                let state = Pair {
+                    i: r.i,
+                    j: r.j,
+                    spring: r.spring,
+                    prepaid: r.prepaid,
+                    flags: r.flags,
+                };
+                let detail = PairDetail {
+                    key: r.key,
+                    force: r.force,
+                    arm_i: r.arm_i,
+                    arm_j: r.arm_j,
+                    power: r.power,
+                };
+                (state, detail)
             })
-            .collect();
-        let detail = records
-            .iter()
-            .map(|r| PairDetail {
-                key: r.key,
-                force: r.force,
-                arm_i: r.arm_i,
-                arm_j: r.arm_j,
-                power: r.power,
-            })
-            .collect();
+            .unzip();
         Ok(PairList { state, detail })
     }
 }
