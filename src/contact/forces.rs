@@ -1,11 +1,12 @@
 //! The force kernel: every listed pair is evaluated once, and each touching
 //! pair adds its force and torques to its two particles right after its
 //! evaluation, in list order. On several threads the list is cut into one
-//! range per thread; a particle whose pairs all lie in one range is summed
-//! by that range's task, the others (with pairs in two ranges: about a
-//! fifth at N = 1e4, two threads) gather theirs afterwards, in list order
-//! too, from what their pairs left in a scratch array. No atomics and no thread-dependent
-//! summation order, so results are bit-identical for any number of threads.
+//! range per thread; each particle's contributions from the range of its
+//! first pair are added by that range's task, those from later ranges (for
+//! the particles with pairs in two ranges: about a sixth at N = 1e4, two
+//! threads) are kept in a scratch array and added afterwards, in list order
+//! too. No atomics and no thread-dependent summation order, so results are
+//! bit-identical for any number of threads.
 
 use super::kernel::{evaluate_pairs, Handover, Measure, PairView};
 use super::law::ContactLaw;
@@ -201,7 +202,7 @@ impl Ownership {
 /// arrays are cleared to zero before: adding to zero is setting).
 #[derive(Clone, Copy)]
 struct Disjoint<T>(*mut T);
-// SAFETY: only used for writes at indices that one task owns (see
+// SAFETY: only used for accesses at indices that one task owns (see
 // `scatter_parallel`).
 unsafe impl<T> Send for Disjoint<T> {}
 unsafe impl<T> Sync for Disjoint<T> {}
