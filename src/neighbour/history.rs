@@ -19,8 +19,9 @@ fn index_key(i: u32, j: u32) -> u64 {
     ((i as u64) << 32) | j as u64
 }
 
-/// Copy the state (`spring`, `flags`, `prepaid`) and the last measured
-/// force and arms of pairs present in both lists. Returns the number of
+/// Copy both records of the pairs present in both lists: the state
+/// (`spring`, `flags`, `prepaid`; the same `(i, j)`) and the detail of the
+/// last measured evaluation (the same key). Returns the number of
 /// touching pairs that were *not* found in the new list (always 0 for a
 /// correct neighbour search; reported for diagnostics).
 pub fn transfer(old: &PairList, new: &mut PairList, keys: &mut KeyScratch) -> usize {
@@ -49,14 +50,9 @@ pub fn transfer(old: &PairList, new: &mut PairList, keys: &mut KeyScratch) -> us
         }
         if k < new.len() && new_key(k) == key {
             let from = at as usize;
-            let (p, q) = (&old.state[from], &mut new.state[k]);
-            q.spring = p.spring;
-            q.flags = p.flags;
-            q.prepaid = p.prepaid;
-            let (p, q) = (&old.detail[from], &mut new.detail[k]);
-            q.force = p.force;
-            q.arm_i = p.arm_i;
-            q.arm_j = p.arm_j;
+            debug_assert_eq!(old.detail[from].key, new.detail[k].key);
+            new.state[k] = old.state[from];
+            new.detail[k] = old.detail[from];
         } else {
             lost += 1;
         }
