@@ -216,6 +216,10 @@ pub enum Command {
         /// rebuilt before timing, the skin does not adapt).
         #[arg(long, value_name = "D")]
         skin: Option<f64>,
+        /// Time only this many neighbour-list rebuilds of the state (each
+        /// a full cell search and history transfer), not steps.
+        #[arg(long, value_name = "N")]
+        rebuilds: Option<u64>,
     },
 }
 
@@ -456,6 +460,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             lammps_data,
             state,
             skin,
+            rebuilds,
         } => {
             let workload = crate::bench::Workload {
                 particles,
@@ -478,7 +483,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             }
             bench(
                 &workload,
-                (state, skin),
+                (state, skin, rebuilds),
                 (steps, measure_every),
                 repeats.max(1),
                 json,
@@ -490,7 +495,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
 
 fn bench(
     workload: &crate::bench::Workload,
-    (state, skin): (Option<crate::Simulation>, Option<f64>),
+    (state, skin, rebuilds): (Option<crate::Simulation>, Option<f64>, Option<u64>),
     (steps, measure_every): (u64, u64),
     repeats: usize,
     json: bool,
@@ -536,6 +541,27 @@ fn bench(
                 .into_diagnostic()
                 .map_err(|e| e.wrap_err(format!("writing {}", path.display())))?;
             eprintln!("wrote {} and {}", path.display(), params.display());
+        }
+        if let Some(count) = rebuilds {
+            let mut times = Vec::new();
+            for _ in 0..repeats {
+                let start = std::time::Instant::now();
+                for _ in 0..count {
+                    sim.rebuild_neighbours().map_err(|e| miette!("{e}"))?;
+                }
+                times.push(start.elapsed().as_secs_f64());
+            }
+            times.sort_by(f64::total_cmp);
+            let n = sim.particles.len();
+            println!(
+                "{n} particles, {count} rebuilds, {} threads: {:.3} us per particle per rebuild \
+                 (median of {repeats}; {:.2} listed pairs per particle, skin {:.4} d)",
+                rayon::current_num_threads(),
+                1e6 * times[times.len() / 2] / (count.max(1) as f64 * n as f64),
+                sim.neighbours.pairs.len() as f64 / n as f64,
+                sim.neighbours.skin(),
+            );
+            return Ok(());
         }
         let mut reports = Vec::new();
         for _ in 0..repeats {

@@ -1,47 +1,85 @@
 //! Uniform cell grid over the box for the pair search.
 //!
-//! Cells are at least `r_cut` wide, so every partner within `r_cut` of a
-//! particle lies in the three rows of cells around it in `y` and `z`. In `x`
-//! the columns are chosen from the particle's own position shifted by the
-//! Lees-Edwards offset of the row (`x_i - w offset`, `w` the image index of
-//! the row), so rows across the sheared boundary are searched at the right
-//! place: still at most three columns. Dimensions with fewer than three cells
-//! are searched whole, so a candidate is never visited twice.
+//! Cells are at least the search cutoff `r_cut` wide (finer cells, half or
+//! two thirds of it, cost more per visited row than they saved in
+//! candidates: `rodflow bench --rebuilds`, BENCHMARKS.md session 10). A
+//! search visits, row by row (cells of one `y` and `z`, consecutive in
+//! memory), only the cells that can hold a point within `r_cut`: rows whose
+//! band is farther than `r_cut` from the point are skipped and each row is
+//! cut to the chord of the cutoff sphere. Rows and columns are counted
+//! unwrapped, so each visited cell is one periodic image of a cell of the
+//! box, its image shift (the Lees-Edwards offset for rows across the
+//! sheared boundary) known before its particles are read: a candidate costs
+//! three subtractions and a square, not a minimum image. The particles'
+//! positions are copied in cell order at the build, so a row is read as
+//! one contiguous run.
 
 use crate::domain::LeesEdwardsBox;
 use glam::DVec3;
+
+/// Cells per search cutoff along each axis (see the module documentation).
+const CELLS_PER_CUTOFF: f64 = 1.0;
 
 #[derive(Clone, Debug, Default)]
 pub struct CellGrid {
     n: [usize; 3],
     width: [f64; 3],
-    /// `start[c]..start[c+1]` indexes `items` for cell `c`.
+    /// `start[c]..start[c+1]` indexes `slots` for cell `c`.
     start: Vec<u32>,
-    items: Vec<u32>,
+    /// The particles, cell by cell (by index within a cell).
+    slots: Vec<Slot>,
     cell_of: Vec<u32>,
+    /// Cells per axis (of width at least `r_cut`) of the memory order,
+    /// [`Self::spatial_order`].
+    order_n: [usize; 3],
+}
+
+/// A particle's position and index, as the search reads them: one
+/// aligned 32-byte record.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+struct Slot {
+    pos: [f64; 3],
+    index: u64,
+}
+
+/// Cells per axis, each at least `width` wide and no more than a few per
+/// particle: in a dilute box wider cells find the same pairs, and the
+/// grid's memory stays bounded by the particle count whatever the box.
+fn dims(l: [f64; 3], width: f64, particles: usize) -> [usize; 3] {
+    let mut n = [1; 3];
+    for d in 0..3 {
+        // (At most 2^20 per axis: the Morton key's bits.)
+        n[d] = ((l[d] / width).floor().min((1 << 20) as f64) as usize).max(1);
+    }
+    let limit = (8 * particles).max(64);
+    while n[0] * n[1] * n[2] > limit {
+        let d = (0..3).max_by_key(|&d| n[d]).expect("three axes");
+        n[d] = (n[d] / 2).max(1);
+    }
+    n
+}
+
+/// Distance from `v` to the band `[b w, (b + 1) w)` (zero inside).
+#[inline(always)]
+fn gap(v: f64, b: isize, w: f64) -> f64 {
+    let lo = b as f64 * w;
+    (lo - v).max(v - (lo + w)).max(0.0)
 }
 
 impl CellGrid {
     /// Bytes held by the grid.
     pub fn heap_bytes(&self) -> usize {
-        4 * (self.start.capacity() + self.items.capacity() + self.cell_of.capacity())
+        4 * (self.start.capacity() + self.cell_of.capacity())
+            + std::mem::size_of::<Slot>() * self.slots.capacity()
     }
 
-    /// Sort the particles into cells of width at least `r_cut`.
+    /// Sort the particles into cells for searches of radius `r_cut`.
+    /// Positions must be in the primary box (as the drift leaves them).
     pub fn build(&mut self, pos: &[DVec3], domain: &LeesEdwardsBox, r_cut: f64) {
         let l = [domain.lx, domain.ly, domain.lz];
-        for d in 0..3 {
-            // (At most 2^20 per axis: the Morton key's bits.)
-            self.n[d] = ((l[d] / r_cut).floor().min((1 << 20) as f64) as usize).max(1);
-        }
-        // No more cells than a few per particle: in a dilute box wider
-        // cells find the same pairs, and the grid's memory stays bounded
-        // by the particle count whatever the box.
-        let limit = (8 * pos.len()).max(64);
-        while self.n[0] * self.n[1] * self.n[2] > limit {
-            let d = (0..3).max_by_key(|&d| self.n[d]).expect("three axes");
-            self.n[d] = (self.n[d] / 2).max(1);
-        }
+        self.n = dims(l, r_cut / CELLS_PER_CUTOFF, pos.len());
+        self.order_n = dims(l, r_cut, pos.len());
         for d in 0..3 {
             self.width[d] = l[d] / self.n[d] as f64;
         }
@@ -50,25 +88,28 @@ impl CellGrid {
         self.start.resize(ncell + 1, 0);
         self.cell_of.resize(pos.len(), 0);
         for (i, p) in pos.iter().enumerate() {
-            let c = self.index(self.coords(*p, domain));
+            let c = self.index(Self::coords(*p, domain, self.n, self.width));
             self.cell_of[i] = c as u32;
             self.start[c + 1] += 1;
         }
         for c in 0..ncell {
             self.start[c + 1] += self.start[c];
         }
-        self.items.resize(pos.len(), 0);
+        self.slots.resize(pos.len(), Slot::default());
         // Counting sort, stable in particle index: deterministic.
         let mut cursor: Vec<u32> = self.start[..ncell].to_vec();
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.items[cursor[c as usize] as usize] = i as u32;
+            self.slots[cursor[c as usize] as usize] = Slot {
+                pos: pos[i].to_array(),
+                index: i as u64,
+            };
             cursor[c as usize] += 1;
         }
     }
 
-    /// Particle indices ordered along a Morton (Z-order) curve over the
-    /// cells of the last build, ties by index: neighbours in space become
-    /// neighbours in memory.
+    /// Particle indices ordered along a Morton (Z-order) curve over cells
+    /// at least `r_cut` wide (of the last build's `r_cut`), ties by index:
+    /// neighbours in space become neighbours in memory.
     pub fn spatial_order(&self, pos: &[DVec3], domain: &LeesEdwardsBox) -> Vec<usize> {
         fn spread(v: usize) -> u64 {
             // Bits of v at every third position.
@@ -79,11 +120,14 @@ impl CellGrid {
             x = (x | x << 4) & 0x10c30c30c30c30c3;
             (x | x << 2) & 0x1249249249249249
         }
+        let n = self.order_n;
+        let l = [domain.lx, domain.ly, domain.lz];
+        let width = [0, 1, 2].map(|d| l[d] / n[d] as f64);
         let mut keyed: Vec<(u64, usize)> = pos
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                let c = self.coords(*p, domain);
+                let c = Self::coords(*p, domain, n, width);
                 (spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i)
             })
             .collect();
@@ -92,10 +136,9 @@ impl CellGrid {
     }
 
     #[inline]
-    fn coords(&self, p: DVec3, domain: &LeesEdwardsBox) -> [usize; 3] {
+    fn coords(p: DVec3, domain: &LeesEdwardsBox, n: [usize; 3], width: [f64; 3]) -> [usize; 3] {
         let y = p.y + 0.5 * domain.ly;
-        let c =
-            |v: f64, d: usize| ((v / self.width[d]).floor().max(0.0) as usize).min(self.n[d] - 1);
+        let c = |v: f64, d: usize| (floor(v / width[d]).max(0) as usize).min(n[d] - 1);
         [c(p.x, 0), c(y, 1), c(p.z, 2)]
     }
 
@@ -104,68 +147,105 @@ impl CellGrid {
         (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
     }
 
-    /// Call `f(j)` for every particle `j` that may lie within `r_cut` of the
-    /// point `p` (including, possibly, the particle at `p` itself).
+    /// Call `f(j, dr)` for every periodic image of a particle `j` within
+    /// `r_cut` of the point `p` (including, possibly, the particle at `p`
+    /// itself), `dr = p - image`: the bits of
+    /// [`LeesEdwardsBox::minimum_image`]`(p - pos_j)`. Where the box is
+    /// more than `2 r_cut` wide in each direction that image is unique and
+    /// each `j` comes at most once.
     #[inline]
-    pub fn for_each_candidate(
+    pub fn for_each_neighbour(
         &self,
         p: DVec3,
         domain: &LeesEdwardsBox,
         r_cut: f64,
-        mut f: impl FnMut(usize),
+        mut f: impl FnMut(usize, DVec3),
     ) {
-        let [_, cy, cz] = self.coords(p, domain);
-        let ny = self.n[1] as isize;
-        let (rows, all_y): (&[isize], bool) = if self.n[1] >= 3 {
-            (&[-1, 0, 1], false)
-        } else {
-            (&[0, 1][..self.n[1]], true)
-        };
-        for &dy in rows {
-            let (row, w) = if all_y {
-                (dy, 0.0)
-            } else {
-                let r = cy as isize + dy;
-                if r < 0 {
-                    (r + ny, -1.0)
-                } else if r >= ny {
-                    (r - ny, 1.0)
-                } else {
-                    (r, 0.0)
+        let [nx, ny, nz] = self.n.map(|n| n as isize);
+        let [wx, wy, wz] = self.width;
+        // Scan a hair wider than the cutoff: a position can sit an
+        // ulp outside the band of its cell (the test below is exact).
+        let r = r_cut * (1.0 + 1e-12) + 1e-12 * (wx + wy + wz);
+        let (cut2, scan2) = (r_cut * r_cut, r * r);
+        let yy = p.y + 0.5 * domain.ly;
+        let span = |v: f64, w: f64| (floor((v - r) / w), floor((v + r) / w));
+        let (z_lo, z_hi) = span(p.z, wz);
+        let (y_lo, y_hi) = span(yy, wy);
+        for c in z_lo..=z_hi {
+            let gz = gap(p.z, c, wz);
+            let (cz, kz) = wrap(c, nz);
+            let kz = kz as f64;
+            for b in y_lo..=y_hi {
+                let gy = gap(yy, b, wy);
+                let left = r * r - gy * gy - gz * gz;
+                if left < 0.0 {
+                    continue;
                 }
-            };
-            // Columns: all of them when the rows are not resolved in y (the
-            // image shift is then ambiguous) or when there are fewer than 3;
-            // otherwise the (at most 3) columns within r_cut of the shifted x.
-            let nx = self.n[0] as isize;
-            let (lo, count) = if all_y || self.n[0] < 3 {
-                (0, self.n[0])
-            } else {
+                let chord = left.sqrt();
+                let (by, w) = wrap(b, ny);
+                let w = w as f64;
                 let xs = p.x - w * domain.offset;
-                let lo = ((xs - r_cut) / self.width[0]).floor() as isize;
-                let hi = ((xs + r_cut) / self.width[0]).floor() as isize;
-                (lo, (hi - lo + 1) as usize)
-            };
-            let zs: &[isize] = if self.n[2] >= 3 {
-                &[-1, 0, 1]
-            } else {
-                &[0, 1][..self.n[2]]
-            };
-            for &dz in zs {
-                let z = if self.n[2] >= 3 {
-                    (cz as isize + dz).rem_euclid(self.n[2] as isize) as usize
-                } else {
-                    dz as usize
-                };
-                for k in 0..count {
-                    let x = (lo + k as isize).rem_euclid(nx) as usize;
-                    let c = self.index([x, row as usize, z]);
-                    for &j in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                        f(j as usize);
+                let (a_lo, a_hi) = (floor((xs - chord) / wx), floor((xs + chord) / wx));
+                let row = ((cz * ny + by) * nx) as usize;
+                // The image shift of the row in y and z; the point moved by
+                // it for the first test (an ulp off the minimum image, which
+                // the scan radius covers).
+                let (shift_y, shift_z) = (w * domain.ly, domain.lz * kz);
+                // Runs of columns with the same image in x: the first from
+                // where the chord starts, the next ones from column 0.
+                let (mut first, mut kx) = wrap(a_lo, nx);
+                let mut left_cols = a_hi - a_lo + 1;
+                while left_cols > 0 {
+                    let last = (first + left_cols - 1).min(nx - 1);
+                    let image_x = domain.lx * kx as f64;
+                    let (px, py, pz) = (xs - image_x, p.y - shift_y, p.z - shift_z);
+                    let run = self.start[row + first as usize] as usize
+                        ..self.start[row + last as usize + 1] as usize;
+                    for slot in &self.slots[run] {
+                        let [qx, qy, qz] = slot.pos;
+                        let (dx, dy, dz) = (px - qx, py - qy, pz - qz);
+                        if dx * dx + dy * dy + dz * dz >= scan2 {
+                            continue;
+                        }
+                        // The operations of the minimum image, in its order.
+                        let mut dr = p - DVec3::from_array(slot.pos);
+                        dr.y -= shift_y;
+                        dr.x -= w * domain.offset;
+                        dr.x -= image_x;
+                        dr.z -= shift_z;
+                        if dr.length_squared() < cut2 {
+                            f(slot.index as usize, dr);
+                        }
                     }
+                    left_cols -= last - first + 1;
+                    first = 0;
+                    kx += 1;
                 }
             }
         }
+    }
+}
+
+/// `floor(v)` as an integer, for `|v| < 2^53` (the library's `floor` is a
+/// function call on the baseline x86-64 target).
+#[inline(always)]
+fn floor(v: f64) -> isize {
+    let t = v as isize;
+    t - ((t as f64) > v) as isize
+}
+
+/// Cell `c` of an unwrapped row of `n` as (the cell in the box, the image
+/// index): `c = cell + n image`. Comparisons in the common case.
+#[inline(always)]
+fn wrap(c: isize, n: isize) -> (isize, isize) {
+    if c >= 0 && c < n {
+        (c, 0)
+    } else if c < 0 && c >= -n {
+        (c + n, -1)
+    } else if c >= n && c < 2 * n {
+        (c - n, 1)
+    } else {
+        (c.rem_euclid(n), c.div_euclid(n))
     }
 }
 
@@ -174,10 +254,11 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// Every particle within `r_cut` (Lees-Edwards minimum image) is a
-    /// candidate, exactly once, for all grid sizes including tiny ones.
+    /// Every particle within `r_cut` (Lees-Edwards minimum image) comes,
+    /// exactly once and with the minimum image's bits, and no other, for
+    /// all grid sizes including tiny ones.
     #[test]
-    fn candidates_cover_all_close_pairs_exactly_once() {
+    fn neighbours_are_all_close_pairs_exactly_once() {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
         for (lx, ly, lz) in [
             (10.0, 9.0, 8.0),
@@ -185,34 +266,58 @@ mod tests {
             (7.0, 3.1, 12.0),
             (3.2, 3.3, 3.4),
         ] {
-            for &offset in &[0.0, 1.3, 4.9] {
+            for &offset in &[0.0, 1.3, 4.9, -2.2] {
                 let mut b = LeesEdwardsBox::new(lx, ly, lz, 0.01);
                 b.offset = offset % lx;
-                let r_cut = 1.5;
-                let pos: Vec<DVec3> = (0..300)
-                    .map(|_| {
-                        DVec3::new(
-                            rng.random_range(0.0..lx),
-                            rng.random_range(-ly / 2.0..ly / 2.0),
-                            rng.random_range(0.0..lz),
-                        )
-                    })
-                    .collect();
-                let mut g = CellGrid::default();
-                g.build(&pos, &b, r_cut);
-                for i in 0..pos.len() {
-                    let mut seen = vec![0u32; pos.len()];
-                    g.for_each_candidate(pos[i], &b, r_cut, |j| seen[j] += 1);
-                    for j in 0..pos.len() {
-                        assert!(seen[j] <= 1, "visited twice");
-                        let (dr, _) = b.minimum_image(pos[i] - pos[j]);
-                        if dr.length() < r_cut {
-                            assert_eq!(seen[j], 1, "missed pair {i} {j} in box {lx} {ly} {lz}");
+                for r_cut in [1.5, 0.7] {
+                    let pos: Vec<DVec3> = (0..300)
+                        .map(|_| {
+                            DVec3::new(
+                                rng.random_range(0.0..lx),
+                                rng.random_range(-ly / 2.0..ly / 2.0),
+                                rng.random_range(0.0..lz),
+                            )
+                        })
+                        .collect();
+                    let mut g = CellGrid::default();
+                    g.build(&pos, &b, r_cut);
+                    for i in 0..pos.len() {
+                        let mut seen = vec![0u32; pos.len()];
+                        g.for_each_neighbour(pos[i], &b, r_cut, |j, dr| {
+                            seen[j] += 1;
+                            let (mi, _) = b.minimum_image(pos[i] - pos[j]);
+                            assert_eq!(
+                                dr.to_array().map(f64::to_bits),
+                                mi.to_array().map(f64::to_bits)
+                            );
+                            assert!(dr.length() < r_cut);
+                        });
+                        for j in 0..pos.len() {
+                            let (dr, _) = b.minimum_image(pos[i] - pos[j]);
+                            let expected = (dr.length() < r_cut) as u32;
+                            assert_eq!(
+                                seen[j], expected,
+                                "pair {i} {j} in box {lx} {ly} {lz}, offset {offset}"
+                            );
                         }
                     }
                 }
             }
         }
+    }
+
+    /// A box narrower than twice the cutoff: every image within it comes.
+    #[test]
+    fn small_boxes_give_every_image_within_the_cutoff() {
+        let b = LeesEdwardsBox::new(2.0, 10.0, 10.0, 0.0);
+        let pos = vec![DVec3::new(0.5, 0.0, 5.0), DVec3::new(1.0, 0.0, 5.0)];
+        let mut g = CellGrid::default();
+        g.build(&pos, &b, 1.6);
+        let mut found = Vec::new();
+        g.for_each_neighbour(pos[0], &b, 1.6, |j, dr| found.push((j, dr.x)));
+        found.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        // Itself at 0 only (its images are 2 away), the other at -0.5 and 1.5.
+        assert_eq!(found, vec![(0, 0.0), (1, -0.5), (1, 1.5)]);
     }
 
     #[test]
@@ -234,15 +339,17 @@ mod tests {
         let mut seen = order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..500).collect::<Vec<_>>());
-        // Particles of one cell are consecutive.
-        let cells: Vec<usize> = order
+        // Particles of one (order) cell are consecutive.
+        let (n, w) = (grid.order_n, [2.5; 3]);
+        let cells: Vec<[usize; 3]> = order
             .iter()
-            .map(|&i| grid.index(grid.coords(pos[i], &domain)))
+            .map(|&i| CellGrid::coords(pos[i], &domain, n, w))
             .collect();
         let mut runs = 1;
         for w in cells.windows(2) {
             runs += (w[0] != w[1]) as usize;
         }
+        assert_eq!(n, [4, 4, 4]);
         assert_eq!(runs, 64, "one run per occupied cell");
     }
 }

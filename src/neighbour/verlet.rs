@@ -393,15 +393,11 @@ fn for_each_partner(
         particles.radius[i],
         particles.id[i],
     );
-    grid.for_each_candidate(xi, domain, r_list, |j| {
-        if particles.id[j] <= idi {
-            return;
-        }
-        let (dr, _) = domain.minimum_image(xi - particles.pos[j]);
+    grid.for_each_neighbour(xi, domain, r_list, |j, dr| {
         let (hj, rj) = (particles.half_length[j], particles.radius[j]);
         let reach = ri + rj + skin;
         let centre = hi + hj + reach;
-        if dr.length_squared() >= centre * centre {
+        if dr.length_squared() >= centre * centre || particles.id[j] <= idi {
             return;
         }
         let ej = particles.axis[j];

@@ -93,7 +93,6 @@ pub fn averaged_q6(pos: &[DVec3], domain: &crate::domain::LeesEdwardsBox, r_cut:
     let norm = normalisation();
     let mut grid = CellGrid::default();
     grid.build(pos, domain, r_cut);
-    let cut2 = r_cut * r_cut;
     // Per point, in parallel (each independent of the others, collected in
     // order: the same bits for any thread count): the nearest neighbours
     // and q_6m.
@@ -103,13 +102,11 @@ pub fn averaged_q6(pos: &[DVec3], domain: &crate::domain::LeesEdwardsBox, r_cut:
         .map_init(Vec::<Near>::new, |near, i| {
             let p = pos[i];
             near.clear();
-            grid.for_each_candidate(p, domain, r_cut, |j| {
-                if j != i {
-                    let (d, _) = domain.minimum_image(pos[j] - p);
-                    let d2 = d.length_squared();
-                    if d2 < cut2 && d2 > 0.0 {
-                        near.push((d2, j as u32, d));
-                    }
+            grid.for_each_neighbour(p, domain, r_cut, |j, dr| {
+                // (The minimum image of pos_j - p: dr negated, exactly.)
+                let d2 = dr.length_squared();
+                if j != i && d2 > 0.0 {
+                    near.push((d2, j as u32, -dr));
                 }
             });
             // The nearest, ties by index: the same neighbours whatever the
@@ -119,6 +116,8 @@ pub fn averaged_q6(pos: &[DVec3], domain: &crate::domain::LeesEdwardsBox, r_cut:
                 near.select_nth_unstable_by(NEIGHBOURS - 1, order);
                 near.truncate(NEIGHBOURS);
             }
+            // Summed nearest first: the same bits whatever the visiting order.
+            near.sort_unstable_by(order);
             let mut ids = [0u32; NEIGHBOURS];
             let mut sum = [(0.0, 0.0); L + 1];
             for (k, &(_, j, d)) in near.iter().enumerate() {
