@@ -2,7 +2,8 @@
 # Thread and size scaling of rods (alpha = 2, mu_p = 0.4, I = 0.1), in one
 # invocation: prepares steady packings of 1e3, 1e4 and LARGE grains with
 # `rodflow run`, times each with `rodflow bench --state` on 1 and 2 threads
-# (medians of REPEATS), and prints the two ratios of BENCHMARKS.md:
+# in REPEATS alternated rounds (minimum and median of each), and prints the
+# two ratios of BENCHMARKS.md:
 #   2 threads / 1 thread at N = 1e4 (rate ratio; target >= 1.85)
 #   1-thread cost at N = LARGE / at N = 1e3 (target <= 1.15)
 #
@@ -49,27 +50,42 @@ packing() { # N -> run directory with a steady sheared packing
   echo "$dir"
 }
 
-cost() { # N threads -> microseconds per particle-step (median of REPEATS)
+once() { # N threads -> microseconds per particle-step of one timing
   local n=$1 t=$2 steps=3000
   [ "$n" -ge 10000 ] && steps=1000
   [ "$n" -ge 100000 ] && steps=200
   "$rodflow" bench --state "$(packing "$n")" --steps "$steps" --threads "$t" \
-    --repeats "$REPEATS" --json 2> /dev/null |
+    --repeats 1 --json 2> /dev/null |
     python3 -c "import json,sys; print(json.load(sys.stdin)['microseconds_per_particle_step'])"
 }
 
-c3_1=$(cost 1000 1)
-c4_1=$(cost 10000 1)
-c4_2=$(cost 10000 2)
-cl_1=$(cost "$LARGE" 1)
-printf '%-36s %10s\n' "rods alpha = 2, cost (us)" "median"
-printf '%-36s %10.4f\n' "N = 1000, 1 thread" "$c3_1"
-printf '%-36s %10.4f\n' "N = 10000, 1 thread" "$c4_1"
-printf '%-36s %10.4f\n' "N = 10000, 2 threads" "$c4_2"
-printf '%-36s %10.4f\n' "N = $LARGE, 1 thread" "$cl_1"
-python3 - "$c3_1" "$c4_1" "$c4_2" "$cl_1" "$LARGE" <<'PY'
-import sys
-c3, c4, c4_2, cl = map(float, sys.argv[1:5])
-print(f"2 threads / 1 thread at N = 1e4 (rate): {c4 / c4_2:.2f} (target >= 1.85)")
-print(f"1-thread cost at N = {sys.argv[5]} / at 1e3: {cl / c3:.2f} (target <= 1.15)")
+# Rounds: each times every configuration once, so that a slow spell of the
+# machine hits all of them alike; each configuration's minimum over the
+# rounds is its cost on the quiet machine, the median says how noisy it was.
+for n in 1000 10000 "$LARGE"; do packing "$n" > /dev/null; done
+: > "$work/times"
+for round in $(seq "$REPEATS"); do
+  for cfg in "1000 1" "10000 1" "10000 2" "$LARGE 1"; do
+    # shellcheck disable=SC2086
+    echo "$cfg $(once $cfg)" >> "$work/times"
+  done
+done
+python3 - "$work/times" "$LARGE" <<'PY'
+import statistics, sys
+times = {}
+for line in open(sys.argv[1]):
+    n, t, c = line.split()
+    times.setdefault((int(n), int(t)), []).append(float(c))
+large = int(sys.argv[2])
+rows = [(1000, 1), (10000, 1), (10000, 2), (large, 1)]
+print(f"{'rods alpha = 2, cost (us)':<36} {'min':>8} {'median':>8}   ({len(times[rows[0]])} alternated rounds)")
+for n, t in rows:
+    v = times[(n, t)]
+    print(f"{f'N = {n}, {t} thread' + ('s' if t > 1 else ''):<36} {min(v):8.4f} {statistics.median(v):8.4f}")
+m = {k: min(v) for k, v in times.items()}
+md = {k: statistics.median(v) for k, v in times.items()}
+print(f"2 threads / 1 thread at N = 1e4 (rate): {m[(10000, 1)] / m[(10000, 2)]:.2f} from the minima, "
+      f"{md[(10000, 1)] / md[(10000, 2)]:.2f} from the medians (target >= 1.85)")
+print(f"1-thread cost at N = {large} / at 1e3: {m[(large, 1)] / m[(1000, 1)]:.2f} from the minima, "
+      f"{md[(large, 1)] / md[(1000, 1)]:.2f} from the medians (target <= 1.15)")
 PY

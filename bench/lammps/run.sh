@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # rodflow against LAMMPS on the same sheared frictional packing, one thread
 # each, in one invocation; prints both costs per particle-step and their
-# ratio (medians of REPEATS runs).
+# ratios. The codes are timed in REPEATS alternated rounds (each round times
+# every code once), so that a slow spell of the machine hits all of them
+# alike; the ratios are of the minima over the rounds (the quiet machine),
+# with those of the medians beside them.
 #
 #   bench/lammps/run.sh [N] [STEPS] [REPEATS]        spheres; defaults 1000 5000 3
 #   bench/lammps/run.sh rods [N] [STEPS] [REPEATS]   rods;    defaults 1000 1000 3
@@ -52,7 +55,8 @@ else
   rodflow="$root/target/release/rodflow"
 fi
 
-median() { sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+# min and median of the numbers on stdin
+stats() { sort -g | awk '{a[NR]=$1} END {print a[1], a[int((NR+1)/2)]}'; }
 json_cost() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['microseconds_per_particle_step'])" "$1"; }
 # "Loop time of T on 1 procs for S steps with N atoms" -> microseconds per particle-step
 loop_cost() { awk -v n="$N" -v s="$STEPS" '/^Loop time of/ {print $4 / (n * s) * 1e6}' "$1" | tail -1; }
@@ -66,56 +70,70 @@ if [ "$mode" = rods ]; then
     --set trajectory.enabled=true --set trajectory.every_strain="$strain" > "$work/run.log" 2>&1 \
     || { cat "$work/run.log" >&2; exit 1; }
   python3 "$here/rods.py" "$work/rods/trajectory.gsd" "$work/rods.data" "$work/rods.params"
-  "$rodflow" bench --state "$work/rods" --steps "$STEPS" --threads 1 --repeats "$REPEATS" \
-    --json > "$work/rodflow.json" 2> "$work/bench.log" || { cat "$work/bench.log" >&2; exit 1; }
-  ours=$(json_cost "$work/rodflow.json")
-  # The same N of spheres, for the cost of rods relative to our own spheres.
-  "$rodflow" bench --particles "$N" --aspect-ratio 1 --friction 0.4 --steps 3000 \
-    --threads 1 --repeats "$REPEATS" --json > "$work/spheres.json" 2>> "$work/bench.log" \
-    || { cat "$work/bench.log" >&2; exit 1; }
-  spheres=$(json_cost "$work/spheres.json")
-  lammps=$(for _ in $(seq "$REPEATS"); do
+  # The same N of spheres, sheared as far, for the cost of rods relative to
+  # our own spheres.
+  "$rodflow" run --out "$work/spheres" --quiet \
+    --set particles.count="$N" --set particles.aspect_ratio=1 --set contact.friction=0.4 \
+    --set run.strain="$strain" --set run.threads=1 --set trajectory.enabled=false \
+    > "$work/run-spheres.log" 2>&1 || { cat "$work/run-spheres.log" >&2; exit 1; }
+  : > "$work/ours.t"; : > "$work/spheres.t"; : > "$work/lammps.t"
+  for _ in $(seq "$REPEATS"); do
+    "$rodflow" bench --state "$work/rods" --steps "$STEPS" --threads 1 --repeats 1 \
+      --json > "$work/rodflow.json" 2> "$work/bench.log" || { cat "$work/bench.log" >&2; exit 1; }
+    json_cost "$work/rodflow.json" >> "$work/ours.t"
+    "$rodflow" bench --state "$work/spheres" --steps 3000 --threads 1 --repeats 1 \
+      --json > "$work/spheres.json" 2>> "$work/bench.log" || { cat "$work/bench.log" >&2; exit 1; }
+    json_cost "$work/spheres.json" >> "$work/spheres.t"
     OMP_NUM_THREADS=1 lmp -nocite -log none -screen "$work/lmp.out" -in "$here/rods.in" \
       -var data "$work/rods.data" -var params "$work/rods.params" -var steps "$STEPS" > /dev/null
-    loop_cost "$work/lmp.out"
-  done | median)
+    loop_cost "$work/lmp.out" >> "$work/lammps.t"
+  done
   # Sanity: the thermo lines of the last LAMMPS run (atoms, L_y, tilt, virial p_yy, sigma_xy, pe).
   awk '/^ *Step/ {on=1} /^Loop time/ {on=0} on' "$work/lmp.out" | sed 's/^/  LAMMPS: /' >&2
-  printf '%-44s %10s\n' "cost per rod-step (us)" "median"
-  printf '%-44s %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours"
-  printf '%-44s %10.4f\n' "rodflow spheres, same N (1 thread)" "$spheres"
-  printf '%-44s %10.4f\n' "LAMMPS BODY rounded/polyhedron (1 thread)" "$lammps"
-  python3 - "$ours" "$spheres" "$lammps" <<'PY'
+  read -r ours ours_med < <(stats < "$work/ours.t")
+  read -r spheres spheres_med < <(stats < "$work/spheres.t")
+  read -r lammps lammps_med < <(stats < "$work/lammps.t")
+  printf '%-44s %10s %10s   (%s alternated rounds)\n' "cost per rod-step (us)" "min" "median" "$REPEATS"
+  printf '%-44s %10.4f %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours" "$ours_med"
+  printf '%-44s %10.4f %10.4f\n' "rodflow spheres, same N (1 thread)" "$spheres" "$spheres_med"
+  printf '%-44s %10.4f %10.4f\n' "LAMMPS BODY rounded/polyhedron (1 thread)" "$lammps" "$lammps_med"
+  python3 - "$ours" "$spheres" "$lammps" "$ours_med" "$spheres_med" "$lammps_med" <<'PY'
 import sys
-ours, spheres, lammps = map(float, sys.argv[1:])
-print(f"rods / own spheres cost: {ours / spheres:.2f} (target <= 1.5)")
-print(f"rodflow rate / LAMMPS BODY rate: {lammps / ours:.2f} (LAMMPS at constant volume; its pair style misses cap contacts)")
+ours, spheres, lammps, om, sm, lm = map(float, sys.argv[1:])
+print(f"rods / own spheres cost: {ours / spheres:.2f} from the minima, {om / sm:.2f} from the medians (target <= 1.5)")
+print(f"rodflow rate / LAMMPS BODY rate: {lammps / ours:.2f} ({lm / om:.2f} from the medians; LAMMPS at constant volume; its pair style misses cap contacts)")
 PY
   exit 0
 fi
 
 echo "workload: $N spheres, polydispersity 0.1, mu_p = 0.4, e = 0.5, I = 0.1, p_y = 1e-3, $STEPS steps, 1 thread" >&2
-"$rodflow" bench --particles "$N" --aspect-ratio 1 --friction 0.4 --steps "$STEPS" \
-  --threads 1 --repeats "$REPEATS" --json --lammps-data "$work/packing.data" > "$work/rodflow.json"
-ours=$(json_cost "$work/rodflow.json")
-
-lammps_cost() { # barostat flag -> median microseconds per particle-step
-  for _ in $(seq "$REPEATS"); do
-    OMP_NUM_THREADS=1 lmp -nocite -log none -screen "$work/lmp.out" -in "$here/shear.in" \
-      -var data "$work/packing.data" -var params "$work/packing.params" \
-      -var steps "$STEPS" -var barostat "$1" > /dev/null
-    loop_cost "$work/lmp.out"
-  done | median
+lammps_once() { # barostat flag -> microseconds per particle-step of one LAMMPS run
+  OMP_NUM_THREADS=1 lmp -nocite -log none -screen "$work/lmp.out" -in "$here/shear.in" \
+    -var data "$work/packing.data" -var params "$work/packing.params" \
+    -var steps "$STEPS" -var barostat "$1" > /dev/null
+  loop_cost "$work/lmp.out"
 }
-plain=$(lammps_cost 0)
-baro=$(lammps_cost 1)
+: > "$work/ours.t"; : > "$work/plain"; : > "$work/baro"
+for _ in $(seq "$REPEATS"); do
+  # The preparation is deterministic: every round times the same packing,
+  # and writes the same data file for LAMMPS.
+  "$rodflow" bench --particles "$N" --aspect-ratio 1 --friction 0.4 --steps "$STEPS" \
+    --threads 1 --repeats 1 --json --lammps-data "$work/packing.data" > "$work/rodflow.json"
+  json_cost "$work/rodflow.json" >> "$work/ours.t"
+  lammps_once 0 >> "$work/plain"
+  lammps_once 1 >> "$work/baro"
+done
+read -r ours ours_med < <(stats < "$work/ours.t")
+read -r plain plain_med < <(stats < "$work/plain")
+read -r baro baro_med < <(stats < "$work/baro")
 
-printf '%-44s %10s\n' "cost per particle-step (us)" "median"
-printf '%-44s %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours"
-printf '%-44s %10.4f\n' "LAMMPS gran/hooke/history (1 thread)" "$plain"
-printf '%-44s %10.4f\n' "LAMMPS + fix nph/sphere y (1 thread)" "$baro"
-python3 - "$ours" "$plain" "$baro" <<'PY'
+printf '%-44s %10s %10s   (%s alternated rounds)\n' "cost per particle-step (us)" "min" "median" "$REPEATS"
+printf '%-44s %10.4f %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours" "$ours_med"
+printf '%-44s %10.4f %10.4f\n' "LAMMPS gran/hooke/history (1 thread)" "$plain" "$plain_med"
+printf '%-44s %10.4f %10.4f\n' "LAMMPS + fix nph/sphere y (1 thread)" "$baro" "$baro_med"
+python3 - "$ours" "$plain" "$baro" "$ours_med" "$plain_med" "$baro_med" <<'PY'
 import sys
-ours, plain, baro = map(float, sys.argv[1:])
-print(f"rodflow rate / LAMMPS rate: {plain / ours:.2f} (LAMMPS without barostat), {baro / ours:.2f} (LAMMPS with nph/sphere y); target >= 2")
+ours, plain, baro, om, pm, bm = map(float, sys.argv[1:])
+print(f"rodflow rate / LAMMPS rate: {plain / ours:.2f} (LAMMPS without barostat), {baro / ours:.2f} (LAMMPS with nph/sphere y) from the minima; "
+      f"{pm / om:.2f}, {bm / om:.2f} from the medians; target >= 2")
 PY
