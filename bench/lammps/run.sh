@@ -55,8 +55,23 @@ else
   rodflow="$root/target/release/rodflow"
 fi
 
-# min and median of the numbers on stdin
-stats() { sort -g | awk '{a[NR]=$1} END {print a[1], a[int((NR+1)/2)]}'; }
+# The timing table: a header, then "LABEL FILE" pairs, one row each with the
+# minimum and median of the numbers in FILE.
+table() {
+  printf '%-44s %10s %10s   (%s alternated rounds)\n' "$1" "min" "median" "$REPEATS"
+  shift
+  while [ $# -gt 0 ]; do
+    sort -g "$2" | awk -v l="$1" '{a[NR]=$1} END {printf "%-44s %10.4f %10.4f\n", l, a[1], a[int((NR+1)/2)]}'
+    shift 2
+  done
+}
+# Python: minimum and (lower) median of the rounds in a file, as the table.
+rounds_py='
+import sys
+def rounds(path):
+    v = sorted(float(x) for x in open(path))
+    return v[0], v[(len(v) - 1) // 2]
+'
 json_cost() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['microseconds_per_particle_step'])" "$1"; }
 # "Loop time of T on 1 procs for S steps with N atoms" -> microseconds per particle-step
 loop_cost() { awk -v n="$N" -v s="$STEPS" '/^Loop time of/ {print $4 / (n * s) * 1e6}' "$1" | tail -1; }
@@ -90,19 +105,14 @@ if [ "$mode" = rods ]; then
   done
   # Sanity: the thermo lines of the last LAMMPS run (atoms, L_y, tilt, virial p_yy, sigma_xy, pe).
   awk '/^ *Step/ {on=1} /^Loop time/ {on=0} on' "$work/lmp.out" | sed 's/^/  LAMMPS: /' >&2
-  read -r ours ours_med < <(stats < "$work/ours.t")
-  read -r spheres spheres_med < <(stats < "$work/spheres.t")
-  read -r lammps lammps_med < <(stats < "$work/lammps.t")
-  printf '%-44s %10s %10s   (%s alternated rounds)\n' "cost per rod-step (us)" "min" "median" "$REPEATS"
-  printf '%-44s %10.4f %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours" "$ours_med"
-  printf '%-44s %10.4f %10.4f\n' "rodflow spheres, same N (1 thread)" "$spheres" "$spheres_med"
-  printf '%-44s %10.4f %10.4f\n' "LAMMPS BODY rounded/polyhedron (1 thread)" "$lammps" "$lammps_med"
-  python3 - "$ours" "$spheres" "$lammps" "$ours_med" "$spheres_med" "$lammps_med" <<'PY'
-import sys
-ours, spheres, lammps, om, sm, lm = map(float, sys.argv[1:])
+  table "cost per rod-step (us)" "rodflow (y barostat, 1 thread)" "$work/ours.t" \
+    "rodflow spheres, same N (1 thread)" "$work/spheres.t" \
+    "LAMMPS BODY rounded/polyhedron (1 thread)" "$work/lammps.t"
+  python3 -c "$rounds_py"'
+(ours, om), (spheres, sm), (lammps, lm) = map(rounds, sys.argv[1:])
 print(f"rods / own spheres cost: {ours / spheres:.2f} from the minima, {om / sm:.2f} from the medians (target <= 1.5)")
 print(f"rodflow rate / LAMMPS BODY rate: {lammps / ours:.2f} ({lm / om:.2f} from the medians; LAMMPS at constant volume; its pair style misses cap contacts)")
-PY
+' "$work/ours.t" "$work/spheres.t" "$work/lammps.t"
   exit 0
 fi
 
@@ -123,17 +133,11 @@ for _ in $(seq "$REPEATS"); do
   lammps_once 0 >> "$work/plain"
   lammps_once 1 >> "$work/baro"
 done
-read -r ours ours_med < <(stats < "$work/ours.t")
-read -r plain plain_med < <(stats < "$work/plain")
-read -r baro baro_med < <(stats < "$work/baro")
-
-printf '%-44s %10s %10s   (%s alternated rounds)\n' "cost per particle-step (us)" "min" "median" "$REPEATS"
-printf '%-44s %10.4f %10.4f\n' "rodflow (y barostat, 1 thread)" "$ours" "$ours_med"
-printf '%-44s %10.4f %10.4f\n' "LAMMPS gran/hooke/history (1 thread)" "$plain" "$plain_med"
-printf '%-44s %10.4f %10.4f\n' "LAMMPS + fix nph/sphere y (1 thread)" "$baro" "$baro_med"
-python3 - "$ours" "$plain" "$baro" "$ours_med" "$plain_med" "$baro_med" <<'PY'
-import sys
-ours, plain, baro, om, pm, bm = map(float, sys.argv[1:])
+table "cost per particle-step (us)" "rodflow (y barostat, 1 thread)" "$work/ours.t" \
+  "LAMMPS gran/hooke/history (1 thread)" "$work/plain" \
+  "LAMMPS + fix nph/sphere y (1 thread)" "$work/baro"
+python3 -c "$rounds_py"'
+(ours, om), (plain, pm), (baro, bm) = map(rounds, sys.argv[1:])
 print(f"rodflow rate / LAMMPS rate: {plain / ours:.2f} (LAMMPS without barostat), {baro / ours:.2f} (LAMMPS with nph/sphere y) from the minima; "
       f"{pm / om:.2f}, {bm / om:.2f} from the medians; target >= 2")
-PY
+' "$work/ours.t" "$work/plain" "$work/baro"
