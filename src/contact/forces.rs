@@ -158,8 +158,10 @@ struct Ownership {
     /// The range of the particle's first pair ([`FIRST`] bits), with
     /// [`LATER`] set if it has pairs in later ranges; [`NO_PAIRS`].
     owner: Vec<u32>,
-    /// Particles with pairs in several ranges, by increasing index.
-    boundary: Vec<u32>,
+    /// Particles with pairs in several ranges, by increasing index, each
+    /// with the range of its adjacency entries (`NeighbourList::adjacency`)
+    /// that lie in later ranges than its first.
+    boundary: Vec<(u32, std::ops::Range<u32>)>,
     /// What each touching pair handed over (force, torque on `i`, torque
     /// on `j`) if one of its particles has its first pair in an earlier
     /// range, written during the evaluation for the gather after it; other
@@ -191,8 +193,16 @@ impl Ownership {
             }
         }
         self.boundary.clear();
+        let (owner, start, adj) = (&self.owner, &list.adjacency_start, &list.adjacency);
         self.boundary
-            .extend((0..n as u32).filter(|&k| self.owner[k as usize] & LATER != 0));
+            .extend((0..n).filter(|&k| owner[k] & LATER != 0).map(|k| {
+                // The entries are in list order: those of pairs from
+                // the range after the first one on.
+                let later = ((owner[k] & FIRST) as usize + 1) * range_len;
+                let entries = &adj[start[k] as usize..start[k + 1] as usize];
+                let first_later = entries.partition_point(|&e| ((e >> 1) as usize) < later);
+                (k as u32, start[k] + first_later as u32..start[k + 1])
+            }));
         self.handed.resize(list.pairs.len(), [DVec3::ZERO; 3]);
         self.made_for = Some(key);
     }
@@ -405,23 +415,20 @@ fn scatter_parallel<L: ContactLaw>(
                 }
             });
         });
-    let (state, start, adj) = (&list.pairs.state, &list.adjacency_start, &list.adjacency);
+    let (state, adj) = (&list.pairs.state, &list.adjacency);
     let handed = &ownership.handed;
     ownership
         .boundary
         .par_iter()
         .with_min_len(64)
-        .for_each(|&k| {
-            let k = k as usize;
+        .for_each(|(k, later)| {
+            let k = *k as usize;
             // The pairs after the first range of `k`, in list order, added
             // to what that range summed.
-            let later = ((owner[k] & FIRST) as usize + 1) * range_len;
-            let entries = &adj[start[k] as usize..start[k + 1] as usize];
-            let first_later = entries.partition_point(|&e| ((e >> 1) as usize) < later);
             // SAFETY: the boundary list holds each particle once; nothing
             // else reads or writes its entries meanwhile.
             let (mut fs, mut ts) = unsafe { (force.get(k), torque.get(k)) };
-            for &entry in &entries[first_later..] {
+            for &entry in &adj[later.start as usize..later.end as usize] {
                 let at = (entry >> 1) as usize;
                 if !state[at].touching() {
                     continue;
