@@ -17,9 +17,6 @@
 use crate::domain::LeesEdwardsBox;
 use glam::DVec3;
 
-/// Cells per search cutoff along each axis (see the module documentation).
-const CELLS_PER_CUTOFF: f64 = 1.0;
-
 #[derive(Clone, Debug, Default)]
 pub struct CellGrid {
     n: [usize; 3],
@@ -29,9 +26,6 @@ pub struct CellGrid {
     /// The particles, cell by cell (by index within a cell).
     slots: Vec<Slot>,
     cell_of: Vec<u32>,
-    /// Cells per axis (of width at least `r_cut`) of the memory order,
-    /// [`Self::spatial_order`].
-    order_n: [usize; 3],
 }
 
 /// A particle's position and index, as the search reads them: one
@@ -78,8 +72,7 @@ impl CellGrid {
     /// Positions must be in the primary box (as the drift leaves them).
     pub fn build(&mut self, pos: &[DVec3], domain: &LeesEdwardsBox, r_cut: f64) {
         let l = [domain.lx, domain.ly, domain.lz];
-        self.n = dims(l, r_cut / CELLS_PER_CUTOFF, pos.len());
-        self.order_n = dims(l, r_cut, pos.len());
+        self.n = dims(l, r_cut, pos.len());
         for d in 0..3 {
             self.width[d] = l[d] / self.n[d] as f64;
         }
@@ -88,7 +81,7 @@ impl CellGrid {
         self.start.resize(ncell + 1, 0);
         self.cell_of.resize(pos.len(), 0);
         for (i, p) in pos.iter().enumerate() {
-            let c = self.index(Self::coords(*p, domain, self.n, self.width));
+            let c = self.index(self.coords(*p, domain));
             self.cell_of[i] = c as u32;
             self.start[c + 1] += 1;
         }
@@ -107,9 +100,9 @@ impl CellGrid {
         }
     }
 
-    /// Particle indices ordered along a Morton (Z-order) curve over cells
-    /// at least `r_cut` wide (of the last build's `r_cut`), ties by index:
-    /// neighbours in space become neighbours in memory.
+    /// Particle indices ordered along a Morton (Z-order) curve over the
+    /// cells of the last build, ties by index: neighbours in space become
+    /// neighbours in memory.
     pub fn spatial_order(&self, pos: &[DVec3], domain: &LeesEdwardsBox) -> Vec<usize> {
         fn spread(v: usize) -> u64 {
             // Bits of v at every third position.
@@ -120,14 +113,11 @@ impl CellGrid {
             x = (x | x << 4) & 0x10c30c30c30c30c3;
             (x | x << 2) & 0x1249249249249249
         }
-        let n = self.order_n;
-        let l = [domain.lx, domain.ly, domain.lz];
-        let width = [0, 1, 2].map(|d| l[d] / n[d] as f64);
         let mut keyed: Vec<(u64, usize)> = pos
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                let c = Self::coords(*p, domain, n, width);
+                let c = self.coords(*p, domain);
                 (spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i)
             })
             .collect();
@@ -136,9 +126,9 @@ impl CellGrid {
     }
 
     #[inline]
-    fn coords(p: DVec3, domain: &LeesEdwardsBox, n: [usize; 3], width: [f64; 3]) -> [usize; 3] {
+    fn coords(&self, p: DVec3, domain: &LeesEdwardsBox) -> [usize; 3] {
         let y = p.y + 0.5 * domain.ly;
-        let c = |v: f64, d: usize| (floor(v / width[d]).max(0) as usize).min(n[d] - 1);
+        let c = |v: f64, d: usize| (floor(v / self.width[d]).max(0) as usize).min(self.n[d] - 1);
         [c(p.x, 0), c(y, 1), c(p.z, 2)]
     }
 
@@ -177,7 +167,7 @@ impl CellGrid {
             let kz = kz as f64;
             for b in y_lo..=y_hi {
                 let gy = gap(yy, b, wy);
-                let left = r * r - gy * gy - gz * gz;
+                let left = scan2 - gy * gy - gz * gz;
                 if left < 0.0 {
                     continue;
                 }
@@ -339,17 +329,16 @@ mod tests {
         let mut seen = order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..500).collect::<Vec<_>>());
-        // Particles of one (order) cell are consecutive.
-        let (n, w) = (grid.order_n, [2.5; 3]);
-        let cells: Vec<[usize; 3]> = order
+        // Particles of one cell are consecutive.
+        let cells: Vec<usize> = order
             .iter()
-            .map(|&i| CellGrid::coords(pos[i], &domain, n, w))
+            .map(|&i| grid.index(grid.coords(pos[i], &domain)))
             .collect();
         let mut runs = 1;
         for w in cells.windows(2) {
             runs += (w[0] != w[1]) as usize;
         }
-        assert_eq!(n, [4, 4, 4]);
+        assert_eq!(grid.n, [4, 4, 4]);
         assert_eq!(runs, 64, "one run per occupied cell");
     }
 }
