@@ -8,7 +8,7 @@
 //! too. No atomics and no thread-dependent summation order, so results are
 //! bit-identical for any number of threads.
 
-use super::kernel::{evaluate_pairs, Handover, Measure, PairView};
+use super::kernel::{evaluate_pairs, Handover, Measure, PairView, FETCH_AHEAD_FROM};
 use super::law::ContactLaw;
 use crate::domain::LeesEdwardsBox;
 use crate::neighbour::pair::{Pair, PairDetail};
@@ -89,6 +89,8 @@ struct Eval {
     measure: Measure,
     /// Every grain is a sphere.
     spheres: bool,
+    /// Fetch the partners' lines ahead (`PairView::fetch_ahead`).
+    fetch_ahead: bool,
 }
 
 /// Whether every grain is a sphere, looked at again when the list was rebuilt.
@@ -118,6 +120,8 @@ pub struct ForceScratch {
     spheres: SphereCheck,
     /// Overrides [`MIN_CHUNKS_PER_THREAD`] (tests: 0 always splits).
     pub min_chunks_per_thread: Option<usize>,
+    /// Overrides [`FETCH_AHEAD_FROM`] (tests: 0 always fetches ahead).
+    pub fetch_ahead_from: Option<usize>,
 }
 
 impl ForceScratch {
@@ -318,6 +322,7 @@ pub fn evaluate_forces<L: ContactLaw>(
         dt,
         measure,
         spheres: scratch.spheres.all_spheres(particles, list),
+        fetch_ahead: n >= scratch.fetch_ahead_from.unwrap_or(FETCH_AHEAD_FROM),
     };
     let threads = rayon::current_num_threads();
     // Both paths give the same bits: small lists stay on one thread, where
@@ -376,7 +381,12 @@ fn scatter_parallel<L: ContactLaw>(
         Disjoint(particles.force.as_mut_ptr()),
         Disjoint(particles.torque.as_mut_ptr()),
     );
-    let view = PairView::of(particles, eval.spheres);
+    let view = PairView::of(particles, eval.spheres).fetch_ahead(
+        eval.fetch_ahead,
+        predicted,
+        &particles.force,
+        &particles.torque,
+    );
     let (owner, range_len) = (&ownership.owner, per * PAIR_CHUNK);
     assert_eq!(ownership.handed.len(), list.pairs.len());
     let handed = Disjoint(ownership.handed.as_mut_ptr());
@@ -480,7 +490,12 @@ fn scatter_serial<L: ContactLaw>(
         std::mem::take(&mut particles.force),
         std::mem::take(&mut particles.torque),
     );
-    let view = PairView::of(particles, eval.spheres);
+    let view = PairView::of(particles, eval.spheres).fetch_ahead(
+        eval.fetch_ahead,
+        predicted,
+        &force,
+        &torque,
+    );
     evaluate_chunks(
         law,
         &view,

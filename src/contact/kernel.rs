@@ -12,6 +12,12 @@
 //!    lane by lane, in list order: the pair record, the contact sums and
 //!    the hand-over of the forces to the caller.
 //!
+//! In systems larger than the caches ([`FETCH_AHEAD_FROM`]) the lines the
+//! pairs will read are fetched ahead with prefetch hints: the pair records
+//! [`RECORDS_AHEAD`] batches ahead, the next batch's partners' geometry,
+//! and each touching pair's partner entries for the law and the caller's
+//! force sums as soon as the geometry finds it touching.
+//!
 //! Branches of the scalar formulas are computed in every lane and selected,
 //! with the same IEEE operations in the same order, so the kernel gives the
 //! bits of the scalar formulas (`geometry::closest_points`,
@@ -32,6 +38,10 @@ use glam::DVec3;
 /// Pairs per batch of the two phases.
 pub const BATCH: usize = 32;
 
+/// How many batches ahead [`PairView::fetch_ahead`] fetches the pair
+/// records (the partners' lines are fetched one batch ahead).
+const RECORDS_AHEAD: usize = 3;
+
 /// The particle arrays the pair loop reads.
 pub struct PairView<'a> {
     pub pos: &'a [DVec3],
@@ -43,9 +53,46 @@ pub struct PairView<'a> {
     pub mass: &'a [f64],
     /// Every grain is a sphere (`h = 0`): the closest points are the centres.
     pub spheres: bool,
+    /// What [`PairView::fetch_ahead`] fetches ahead, if it does.
+    ahead: Option<Ahead>,
     /// The particle count, the length of every array (private: a view is
     /// made by [`PairView::of`], which checks it).
     n: usize,
+}
+
+/// Below this many particles the step's arrays (~500 bytes per particle
+/// with the pair records) stay in the 4 MiB of L2 per core of the
+/// development machine, and fetching ahead only adds instructions (+4 % of
+/// the forces at N = 1e3, -1 to -2 % at 1e4, -25 % at 1e5).
+pub const FETCH_AHEAD_FROM: usize = 8_192;
+
+/// Addresses of arrays only ever prefetched (never read or written
+/// through: the caller's force and torque arrays may be written meanwhile).
+#[derive(Clone, Copy)]
+struct Ahead {
+    force: *const DVec3,
+    torque: *const DVec3,
+    predicted: *const Predicted,
+}
+
+// SAFETY: the pointers are never dereferenced, only handed to a prefetch
+// hint, which reads nothing.
+unsafe impl Send for Ahead {}
+unsafe impl Sync for Ahead {}
+
+/// A hint to bring the cache line of `p` into the first-level cache.
+#[inline(always)]
+fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch neither reads into the program nor faults, at any
+    // address.
+    #[allow(unused_unsafe)]
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(p.cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
 }
 
 /// Lane indices checked to be below the particle count of a [`PairView`]
@@ -83,7 +130,81 @@ impl<'a> PairView<'a> {
             half_length: &p.half_length,
             mass: &p.mass,
             spheres,
+            ahead: None,
             n,
+        }
+    }
+
+    /// Fetch the partners' lines into the cache ahead of their use if `on`
+    /// (where the particles outgrow the caches, [`FETCH_AHEAD_FROM`]): the
+    /// geometry arrays of the next batch's partners, and, as soon as a
+    /// pair is found touching, the entries of its `j` that the law phase
+    /// reads (`predicted`, velocities, mass) and those the caller adds the
+    /// forces and torques to (`force`, `torque`: one entry per particle).
+    /// At N = 1e5 the additions to a partner far away in memory waited for
+    /// its lines (~11 % of the kernel's samples, `perf`). Hints only: no
+    /// value changes.
+    pub fn fetch_ahead(
+        mut self,
+        on: bool,
+        predicted: &[Predicted],
+        force: &[DVec3],
+        torque: &[DVec3],
+    ) -> Self {
+        assert!(
+            predicted.len() >= self.n && force.len() >= self.n && torque.len() >= self.n,
+            "fewer entries than particles"
+        );
+        if on {
+            self.ahead = Some(Ahead {
+                force: force.as_ptr(),
+                torque: torque.as_ptr(),
+                predicted: predicted.as_ptr(),
+            });
+        }
+        self
+    }
+
+    /// [`Self::fetch_ahead`] for a touching pair's `j`.
+    #[inline(always)]
+    fn fetch_touching(&self, j: usize) {
+        if let Some(a) = self.ahead {
+            prefetch(a.force.wrapping_add(j));
+            prefetch(a.torque.wrapping_add(j));
+            prefetch(a.predicted.wrapping_add(j));
+            prefetch(self.vel.as_ptr().wrapping_add(j));
+            prefetch(self.omega.as_ptr().wrapping_add(j));
+            prefetch(self.mass.as_ptr().wrapping_add(j));
+        }
+    }
+
+    /// [`Self::fetch_ahead`] for the pair records of a batch still to come
+    /// (their stream missed the caches when it was read to fetch the
+    /// partners ahead, ~9 % of the kernel's samples at N = 1e5).
+    #[inline(always)]
+    fn fetch_records(&self, pairs: &[Pair]) {
+        if self.ahead.is_some() {
+            let bytes = std::mem::size_of_val(pairs);
+            let start = pairs.as_ptr().cast::<u8>();
+            for offset in (0..bytes).step_by(64) {
+                prefetch(start.wrapping_add(offset));
+            }
+        }
+    }
+
+    /// [`Self::fetch_ahead`] for the partners of a batch still to come.
+    #[inline(always)]
+    fn fetch_listed(&self, pairs: &[Pair]) {
+        if self.ahead.is_some() {
+            for q in pairs {
+                let j = q.j as usize;
+                prefetch(self.pos.as_ptr().wrapping_add(j));
+                prefetch(self.radius.as_ptr().wrapping_add(j));
+                if !self.spheres {
+                    prefetch(self.axis.as_ptr().wrapping_add(j));
+                    prefetch(self.half_length.as_ptr().wrapping_add(j));
+                }
+            }
         }
     }
 
@@ -253,8 +374,17 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
     mut add: impl FnMut(Handover),
 ) {
     let mut touching = Touching::new();
-    let batches = pairs.chunks_mut(BATCH).zip(details.chunks_mut(BATCH));
-    for (b, (batch, detail)) in batches.enumerate() {
+    // Where the largest overlap so far is, if in these pairs: its key is
+    // read once at the end (a record line the minimal steps do not touch).
+    let mut max_at = None;
+    for b in 0..pairs.len().div_ceil(BATCH) {
+        let (from, to) = (b * BATCH, (b * BATCH + BATCH).min(pairs.len()));
+        let ahead = |k: usize| {
+            &pairs[(to + k * BATCH).min(pairs.len())..(to + (k + 1) * BATCH).min(pairs.len())]
+        };
+        p.fetch_records(ahead(RECORDS_AHEAD));
+        p.fetch_listed(ahead(0));
+        let (batch, detail) = (&mut pairs[from..to], &mut details[from..to]);
         touching.len = 0;
         if p.spheres {
             geometry::<true>(p, domain, batch, &mut touching);
@@ -270,9 +400,12 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
             measure,
             (b * BATCH, batch, detail),
             &touching,
-            sums,
+            (sums, &mut max_at),
             &mut add,
         );
+    }
+    if let Some(at) = max_at {
+        sums.max_overlap_key = details[at].key;
     }
 }
 
@@ -340,6 +473,7 @@ fn geometry<const SPHERES: bool>(
                     pair.spring = DVec3::ZERO;
                 }
             } else {
+                p.fetch_touching(j.0[k]);
                 let n = out.len;
                 out.at[n] = g + k;
                 for (a, v) in [(0, dr.x), (1, dr.y), (2, dr.z)] {
@@ -368,7 +502,7 @@ fn law_phase<L: ContactLaw>(
     measure: Measure,
     (base, batch, detail): (usize, &mut [Pair], &mut [PairDetail]),
     tb: &Touching,
-    sums: &mut ContactSums,
+    (sums, max_at): (&mut ContactSums, &mut Option<usize>),
     add: &mut impl FnMut(Handover),
 ) {
     let len = tb.len;
@@ -453,7 +587,7 @@ fn law_phase<L: ContactLaw>(
             sums.contacts += 1;
             if relative_overlap.0[k] > sums.max_overlap {
                 sums.max_overlap = relative_overlap.0[k];
-                sums.max_overlap_key = detail[at[k]].key;
+                *max_at = Some(base + at[k]);
             }
             add(Handover {
                 pair: base + at[k],

@@ -302,6 +302,14 @@ impl Simulation {
         self.scratch_pairs.min_chunks_per_thread = chunks;
     }
 
+    /// Fetch the pairs' data ahead into the cache from this many particles
+    /// on ([`crate::contact::kernel::FETCH_AHEAD_FROM`] with `None`).
+    /// Prefetch hints change no value: for tests of exactly that, and for
+    /// tuning.
+    pub fn set_fetch_ahead_from(&mut self, particles: Option<usize>) {
+        self.scratch_pairs.fetch_ahead_from = particles;
+    }
+
     /// Recompute the kinetic part of the stress after the state was edited.
     pub fn refresh_measurement(&mut self) {
         self.measure();

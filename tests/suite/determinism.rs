@@ -114,6 +114,58 @@ fn parallel_force_paths_match_the_serial_one() {
     }
 }
 
+/// Fetching the pairs' data ahead (prefetch hints, on by default only in
+/// systems larger than the caches) changes no bit, on the serial and the
+/// parallel force path, for rods and spheres.
+#[test]
+fn fetching_ahead_changes_nothing() {
+    for alpha in [2.0, 1.0] {
+        let cfg = Config::from_toml(&format!(
+            "[particles]\ncount = 300\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
+        ))
+        .unwrap();
+        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+        rodflow::prepare::start_shear(&mut sim, &cfg);
+        let run = |threads: usize, from: usize| {
+            let mut s = sim.clone();
+            s.set_min_chunks_per_thread(Some(0));
+            s.set_fetch_ahead_from(Some(from));
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                for _ in 0..1000 {
+                    s.step().unwrap();
+                }
+            });
+            s
+        };
+        for threads in [1, 2] {
+            let (plain, ahead) = (run(threads, usize::MAX), run(threads, 0));
+            let what = format!("alpha {alpha}, {threads} threads");
+            assert!(plain.neighbours().builds() > sim.neighbours().builds() + 3);
+            assert!(
+                ahead.particles().pos() == plain.particles().pos(),
+                "positions, {what}"
+            );
+            assert!(
+                ahead.particles().force() == plain.particles().force(),
+                "forces, {what}"
+            );
+            assert!(
+                ahead.particles().torque() == plain.particles().torque(),
+                "torques, {what}"
+            );
+            assert!(
+                ahead.neighbours().pairs() == plain.neighbours().pairs(),
+                "pairs, {what}"
+            );
+            assert!(ahead.contacts() == plain.contacts(), "contact sums, {what}");
+        }
+    }
+}
+
 /// Steps that measure only what the step needs (`Measure::Minimal`) move
 /// the grains exactly as fully measured ones, and what they do sum (the
 /// diagonals of the virial and kinetic tensor, the contact count, the
