@@ -70,8 +70,11 @@ pub struct V4 {
     pub z: F4,
 }
 
+/// `a.map(f)`, written out: `array::map` goes through `try_map`, which
+/// LLVM stopped inlining into the force kernel once it grew (+5 % of the
+/// kernel's instructions in calls).
 #[inline(always)]
-fn map<T: Copy, U>(a: [T; W], f: impl Fn(T) -> U) -> [U; W] {
+pub fn map<T: Copy, U>(a: [T; W], f: impl Fn(T) -> U) -> [U; W] {
     [f(a[0]), f(a[1]), f(a[2]), f(a[3])]
 }
 

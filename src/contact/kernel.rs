@@ -30,7 +30,7 @@ use super::forces::{ContactSums, Predicted};
 use super::law::{ContactLanes, ContactLaw};
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::segment::closest_points4;
-use crate::lanes::{F4, M4, V4, W};
+use crate::lanes::{map, F4, M4, V4, W};
 use crate::neighbour::pair::{Pair, PairDetail, SLIDING, TOUCHING};
 use crate::particles::Particles;
 use glam::DVec3;
@@ -373,23 +373,68 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
     sums: &mut ContactSums,
     mut add: impl FnMut(Handover),
 ) {
+    if p.ahead.is_some() {
+        walk::<L, true>(
+            law,
+            p,
+            predicted,
+            domain,
+            dt,
+            measure,
+            (pairs, details),
+            sums,
+            &mut add,
+        );
+    } else {
+        walk::<L, false>(
+            law,
+            p,
+            predicted,
+            domain,
+            dt,
+            measure,
+            (pairs, details),
+            sums,
+            &mut add,
+        );
+    }
+}
+
+/// The batches of [`evaluate_pairs_lanes`], with the prefetch hints of
+/// [`PairView::fetch_ahead`] compiled in if `AHEAD` (out of the loop
+/// otherwise: their tests alone cost ~5 % of the instructions).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn walk<L: ContactLaw, const AHEAD: bool>(
+    law: &L,
+    p: &PairView,
+    predicted: &[Predicted],
+    domain: &LeesEdwardsBox,
+    dt: f64,
+    measure: Measure,
+    (pairs, details): (&mut [Pair], &mut [PairDetail]),
+    sums: &mut ContactSums,
+    add: &mut impl FnMut(Handover),
+) {
     let mut touching = Touching::new();
     // Where the largest overlap so far is, if in these pairs: its key is
     // read once at the end (a record line the minimal steps do not touch).
     let mut max_at = None;
-    for b in 0..pairs.len().div_ceil(BATCH) {
-        let (from, to) = (b * BATCH, (b * BATCH + BATCH).min(pairs.len()));
-        let ahead = |k: usize| {
-            &pairs[(to + k * BATCH).min(pairs.len())..(to + (k + 1) * BATCH).min(pairs.len())]
-        };
-        p.fetch_records(ahead(RECORDS_AHEAD));
-        p.fetch_listed(ahead(0));
+    let len = pairs.len();
+    for b in 0..len.div_ceil(BATCH) {
+        let (from, to) = (b * BATCH, (b * BATCH + BATCH).min(len));
+        if AHEAD {
+            let ahead =
+                |k: usize| &pairs[(to + k * BATCH).min(len)..(to + (k + 1) * BATCH).min(len)];
+            p.fetch_records(ahead(RECORDS_AHEAD));
+            p.fetch_listed(ahead(0));
+        }
         let (batch, detail) = (&mut pairs[from..to], &mut details[from..to]);
         touching.len = 0;
         if p.spheres {
-            geometry::<true>(p, domain, batch, &mut touching);
+            geometry::<true, AHEAD>(p, domain, batch, &mut touching);
         } else {
-            geometry::<false>(p, domain, batch, &mut touching);
+            geometry::<false, AHEAD>(p, domain, batch, &mut touching);
         }
         law_phase(
             law,
@@ -401,7 +446,7 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
             (b * BATCH, batch, detail),
             &touching,
             (sums, &mut max_at),
-            &mut add,
+            add,
         );
     }
     if let Some(at) = max_at {
@@ -413,7 +458,10 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
 #[inline(always)]
 fn group_indices(len: usize, g: usize, index: impl Fn(usize) -> usize) -> [usize; W] {
     let first = index(g);
-    [0, 1, 2, 3].map(|k| if g + k < len { index(g + k) } else { first })
+    map(
+        [0, 1, 2, 3],
+        |k| if g + k < len { index(g + k) } else { first },
+    )
 }
 
 /// Lanes `g..g + 4` of `a`, those past `len` repeating lane `g`. A function,
@@ -440,7 +488,7 @@ fn pad3(a: &[[f64; BATCH]; 3], g: usize, len: usize) -> V4 {
 
 /// Phase 1: the geometry of every pair of the batch.
 #[inline(always)]
-fn geometry<const SPHERES: bool>(
+fn geometry<const SPHERES: bool, const AHEAD: bool>(
     p: &PairView,
     domain: &LeesEdwardsBox,
     batch: &mut [Pair],
@@ -473,7 +521,9 @@ fn geometry<const SPHERES: bool>(
                     pair.spring = DVec3::ZERO;
                 }
             } else {
-                p.fetch_touching(j.0[k]);
+                if AHEAD {
+                    p.fetch_touching(j.0[k]);
+                }
                 let n = out.len;
                 out.at[n] = g + k;
                 for (a, v) in [(0, dr.x), (1, dr.y), (2, dr.z)] {
@@ -508,8 +558,8 @@ fn law_phase<L: ContactLaw>(
     let len = tb.len;
     for g in (0..len).step_by(W) {
         let at = group_indices(len, g, |k| tb.at[k]);
-        let i = p.checked(at.map(|a| batch[a].i as usize));
-        let j = p.checked(at.map(|a| batch[a].j as usize));
+        let i = p.checked(map(at, |a| batch[a].i as usize));
+        let j = p.checked(map(at, |a| batch[a].j as usize));
         // Lanes past `len` repeat lane 0's pair: computed, never stored.
         let (dr, sep) = (pad3(&tb.dr, g, len), pad3(&tb.sep, g, len));
         let (t, ny) = (pad(&tb.t, g, len), pad(&tb.ny, g, len));
@@ -546,7 +596,7 @@ fn law_phase<L: ContactLaw>(
             velocity: vi - vj,
             step_velocity: step_vi - step_vj,
             reduced_mass: mi * mj / (mi + mj),
-            new_contact: M4::from(at.map(|a| !batch[a].touching())),
+            new_contact: M4::from(map(at, |a| !batch[a].touching())),
             prepaid: F4::from_fn(|k| batch[at[k]].prepaid),
         };
         let out = law.evaluate4(&input, &mut spring, dt);

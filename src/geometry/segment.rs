@@ -14,7 +14,7 @@
 //!    from it and clamped, and `s` recomputed from the clamped `t` (exact for
 //!    this convex quadratic on a rectangle).
 
-use crate::lanes::{max1, min1, F4, M4, V4};
+use crate::lanes::{map, max1, min1, F4, M4, V4};
 use glam::DVec3;
 
 /// Below this value of `1 - (e1.e2)^2` (angle ~1e-4 rad) segments are
@@ -117,7 +117,7 @@ pub fn closest_points4(r: V4, e1: V4, h1: F4, e2: V4, h2: F4) -> (F4, F4) {
     );
     let t_gen = below.select(-h2, above.select(h2, t_free));
     let parallel = denom.lt(F4::splat(PARALLEL_EPS));
-    let (point1, point2) = (h1.0.map(|h| h == 0.0), h2.0.map(|h| h == 0.0));
+    let (point1, point2) = (map(h1.0, |h| h == 0.0), map(h2.0, |h| h == 0.0));
     let (point1, point2) = (M4::from(point1), M4::from(point2));
     let s = point1.select(
         zero,
