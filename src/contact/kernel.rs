@@ -373,30 +373,25 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
     sums: &mut ContactSums,
     mut add: impl FnMut(Handover),
 ) {
+    macro_rules! walk {
+        ($ahead:literal) => {
+            walk::<L, $ahead>(
+                law,
+                p,
+                predicted,
+                domain,
+                dt,
+                measure,
+                (pairs, details),
+                sums,
+                &mut add,
+            )
+        };
+    }
     if p.ahead.is_some() {
-        walk::<L, true>(
-            law,
-            p,
-            predicted,
-            domain,
-            dt,
-            measure,
-            (pairs, details),
-            sums,
-            &mut add,
-        );
+        walk!(true)
     } else {
-        walk::<L, false>(
-            law,
-            p,
-            predicted,
-            domain,
-            dt,
-            measure,
-            (pairs, details),
-            sums,
-            &mut add,
-        );
+        walk!(false)
     }
 }
 

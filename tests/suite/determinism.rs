@@ -55,61 +55,15 @@ fn compare(a: &(Vec<u8>, rodflow::Simulation), b: &(Vec<u8>, rodflow::Simulation
 #[test]
 fn parallel_force_paths_match_the_serial_one() {
     for alpha in [2.0, 1.0] {
-        let cfg = Config::from_toml(&format!(
-            "[particles]\ncount = 400\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
-        ))
-        .unwrap();
-        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
-        rodflow::prepare::start_shear(&mut sim, &cfg);
-        for _ in 0..200 {
-            sim.step().unwrap();
-        }
-        let run = |threads: usize| {
-            let mut s = sim.clone();
-            s.set_min_chunks_per_thread(Some(0));
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            // Long enough for rebuilds and a spatial re-sorting.
-            pool.install(|| {
-                for _ in 0..3000 {
-                    s.step().unwrap();
-                }
-            });
-            s
-        };
+        let sim = sheared_packing(alpha, 400, 200);
+        // Long enough for rebuilds and a spatial re-sorting.
+        let run = |threads| steps_of_a_copy(&sim, threads, 3000, |_| {});
         let serial = run(1);
         let builds = serial.neighbours().builds() - sim.neighbours().builds();
         assert!(builds >= 10, "{builds} rebuilds");
         for threads in [2, 3, 4] {
-            let s = run(threads);
             let what = format!("alpha {alpha}, {threads} threads");
-            assert!(
-                s.particles().pos() == serial.particles().pos(),
-                "positions, {what}"
-            );
-            assert!(
-                s.particles().force() == serial.particles().force(),
-                "forces, {what}"
-            );
-            assert!(
-                s.particles().torque() == serial.particles().torque(),
-                "torques, {what}"
-            );
-            assert!(
-                s.particles().orient() == serial.particles().orient(),
-                "orientations, {what}"
-            );
-            assert!(
-                s.neighbours().pairs() == serial.neighbours().pairs(),
-                "pairs, {what}"
-            );
-            assert!(
-                s.neighbours().details() == serial.neighbours().details(),
-                "pair details, {what}"
-            );
-            assert!(s.contacts() == serial.contacts(), "contact sums, {what}");
+            assert_same_state(&run(threads), &serial, &what);
         }
     }
 }
@@ -120,48 +74,15 @@ fn parallel_force_paths_match_the_serial_one() {
 #[test]
 fn fetching_ahead_changes_nothing() {
     for alpha in [2.0, 1.0] {
-        let cfg = Config::from_toml(&format!(
-            "[particles]\ncount = 300\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
-        ))
-        .unwrap();
-        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
-        rodflow::prepare::start_shear(&mut sim, &cfg);
-        let run = |threads: usize, from: usize| {
-            let mut s = sim.clone();
-            s.set_min_chunks_per_thread(Some(0));
-            s.set_fetch_ahead_from(Some(from));
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                for _ in 0..1000 {
-                    s.step().unwrap();
-                }
-            });
-            s
+        let sim = sheared_packing(alpha, 300, 0);
+        let run = |threads, from| {
+            steps_of_a_copy(&sim, threads, 1000, |s| s.set_fetch_ahead_from(Some(from)))
         };
         for threads in [1, 2] {
             let (plain, ahead) = (run(threads, usize::MAX), run(threads, 0));
             let what = format!("alpha {alpha}, {threads} threads");
             assert!(plain.neighbours().builds() > sim.neighbours().builds() + 3);
-            assert!(
-                ahead.particles().pos() == plain.particles().pos(),
-                "positions, {what}"
-            );
-            assert!(
-                ahead.particles().force() == plain.particles().force(),
-                "forces, {what}"
-            );
-            assert!(
-                ahead.particles().torque() == plain.particles().torque(),
-                "torques, {what}"
-            );
-            assert!(
-                ahead.neighbours().pairs() == plain.neighbours().pairs(),
-                "pairs, {what}"
-            );
-            assert!(ahead.contacts() == plain.contacts(), "contact sums, {what}");
+            assert_same_state(&ahead, &plain, &what);
         }
     }
 }
@@ -173,12 +94,7 @@ fn fetching_ahead_changes_nothing() {
 #[test]
 fn minimal_measurement_moves_the_grains_the_same() {
     for alpha in [2.0, 1.0] {
-        let cfg = Config::from_toml(&format!(
-            "[particles]\ncount = 300\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
-        ))
-        .unwrap();
-        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
-        rodflow::prepare::start_shear(&mut sim, &cfg);
+        let sim = sheared_packing(alpha, 300, 0);
         let (mut full, mut lean) = (sim.clone(), sim);
         for k in 0..1500 {
             full.step_measured(Measure::Full).unwrap();
@@ -225,4 +141,55 @@ fn minimal_measurement_moves_the_grains_the_same() {
         );
         assert_eq!(full.domain(), lean.domain());
     }
+}
+
+/// A compressed packing of `count` grains of aspect ratio `alpha`, sheared
+/// for `warm` steps (`I = 0.2`).
+fn sheared_packing(alpha: f64, count: usize, warm: usize) -> rodflow::Simulation {
+    let cfg = Config::from_toml(&format!(
+        "[particles]\ncount = {count}\naspect_ratio = {alpha}\n[shear]\ninertial_number = 0.2\n"
+    ))
+    .unwrap();
+    let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+    rodflow::prepare::start_shear(&mut sim, &cfg);
+    for _ in 0..warm {
+        sim.step().unwrap();
+    }
+    sim
+}
+
+/// `steps` steps of a copy of `sim` on a pool of `threads` threads, the
+/// force loop split over them whatever its length, after `setup`.
+fn steps_of_a_copy(
+    sim: &rodflow::Simulation,
+    threads: usize,
+    steps: usize,
+    setup: impl Fn(&mut rodflow::Simulation),
+) -> rodflow::Simulation {
+    let mut s = sim.clone();
+    s.set_min_chunks_per_thread(Some(0));
+    setup(&mut s);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        for _ in 0..steps {
+            s.step().unwrap();
+        }
+    });
+    s
+}
+
+/// The same bits in every particle array, pair record and contact sum.
+fn assert_same_state(a: &rodflow::Simulation, b: &rodflow::Simulation, what: &str) {
+    let (pa, pb) = (a.particles(), b.particles());
+    assert!(pa.pos() == pb.pos(), "positions, {what}");
+    assert!(pa.force() == pb.force(), "forces, {what}");
+    assert!(pa.torque() == pb.torque(), "torques, {what}");
+    assert!(pa.orient() == pb.orient(), "orientations, {what}");
+    let (la, lb) = (a.neighbours(), b.neighbours());
+    assert!(la.pairs() == lb.pairs(), "pairs, {what}");
+    assert!(la.details() == lb.details(), "pair details, {what}");
+    assert!(a.contacts() == b.contacts(), "contact sums, {what}");
 }
