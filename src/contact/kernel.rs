@@ -63,7 +63,8 @@ pub struct PairView<'a> {
 /// Below this many particles the step's arrays (~500 bytes per particle
 /// with the pair records) stay in the 4 MiB of L2 per core of the
 /// development machine, and fetching ahead only adds instructions (+4 % of
-/// the forces at N = 1e3, -1 to -2 % at 1e4, -25 % at 1e5).
+/// the forces at N = 1e3; -1 to -2 % at 1e4; at 1e5 -7 to -28 %, the more
+/// the busier the host's memory).
 pub const FETCH_AHEAD_FROM: usize = 8_192;
 
 /// Addresses of arrays only ever prefetched (never read or written
@@ -396,8 +397,10 @@ fn evaluate_pairs_lanes<L: ContactLaw>(
 }
 
 /// The batches of [`evaluate_pairs_lanes`], with the prefetch hints of
-/// [`PairView::fetch_ahead`] compiled in if `AHEAD` (out of the loop
-/// otherwise: their tests alone cost ~5 % of the instructions).
+/// [`PairView::fetch_ahead`] compiled in only if `AHEAD`: the instance for
+/// systems that fit the caches is the kernel without them (with a run-time
+/// test instead, the grown kernel lost the inlining of `array::map`, +5 %
+/// of its instructions; see `lanes::map`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn walk<L: ContactLaw, const AHEAD: bool>(
