@@ -61,10 +61,11 @@ pub struct PairView<'a> {
 }
 
 /// Below this many particles the step's arrays (~500 bytes per particle
-/// with the pair records) stay in the 4 MiB of L2 per core of the
-/// development machine, and fetching ahead only adds instructions (+4 % of
-/// the forces at N = 1e3; -1 to -2 % at 1e4; at 1e5 -7 to -28 %, the more
-/// the busier the host's memory).
+/// with the pair records) stay in the caches (the L2 of the development
+/// VM's Intel host), and fetching ahead only adds instructions
+/// (+4 % of the forces at N = 1e3; -1 to -2 % at 1e4; at 1e5 -7 to -28 %,
+/// the more the busier the host's memory). On its AMD EPYC host (1 MiB of
+/// L2, 32 MiB of L3) the hints were neutral at 1e4 too.
 pub const FETCH_AHEAD_FROM: usize = 8_192;
 
 /// Addresses of arrays only ever prefetched (never read or written
