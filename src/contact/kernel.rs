@@ -435,18 +435,13 @@ fn walk<L: ContactLaw, const AHEAD: bool>(
         } else {
             geometry::<false, AHEAD>(p, domain, batch, &mut touching);
         }
-        law_phase(
-            law,
-            p,
-            predicted,
-            domain,
-            dt,
-            measure,
-            (b * BATCH, batch, detail),
-            &touching,
-            (sums, &mut max_at),
-            add,
-        );
+        let records = (b * BATCH, batch, detail);
+        let out = (&mut *sums, &mut max_at);
+        if measure == Measure::Full {
+            law_phase::<L, true>(law, p, predicted, domain, dt, records, &touching, out, add);
+        } else {
+            law_phase::<L, false>(law, p, predicted, domain, dt, records, &touching, out, add);
+        }
     }
     if let Some(at) = max_at {
         sums.max_overlap_key = details[at].key;
@@ -539,16 +534,19 @@ fn geometry<const SPHERES: bool, const AHEAD: bool>(
     }
 }
 
-/// Phase 2: the contact law of the touching pairs of the batch.
+/// Phase 2: the contact law of the touching pairs of the batch. `FULL`
+/// ([`Measure::Full`]) also writes the pairs' detail records and sums the
+/// whole virial and the powers; without it the compiler drops what only
+/// those need (the law's powers and elastic energy: -2 % of the kernel's
+/// instructions on the minimal steps).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn law_phase<L: ContactLaw>(
+fn law_phase<L: ContactLaw, const FULL: bool>(
     law: &L,
     p: &PairView,
     predicted: &[Predicted],
     domain: &LeesEdwardsBox,
     dt: f64,
-    measure: Measure,
     (base, batch, detail): (usize, &mut [Pair], &mut [PairDetail]),
     tb: &Touching,
     (sums, max_at): (&mut ContactSums, &mut Option<usize>),
@@ -611,7 +609,7 @@ fn law_phase<L: ContactLaw>(
             pair.prepaid = out.prepay_next.0[k];
             pair.flags = TOUCHING | if out.sliding.lane(k) { SLIDING } else { 0 };
             let l = dr.lane(k).to_array();
-            if measure == Measure::Full {
+            if FULL {
                 let d = &mut detail[at[k]];
                 d.force = force;
                 d.arm_i = arm_i.lane(k);
