@@ -41,13 +41,23 @@ fi
 pip_install ./python
 RODFLOW_BIN="$PWD/target/release/rodflow" python3 -m pytest -q python/tests
 
+# OpenMPI with its headers (`mpicc` alone may come without them, e.g. with
+# Debian's lammps package) and libclang itself (not only libclang-cpp).
+has_libclang() {
+    [ -n "${LIBCLANG_PATH:-}" ] && return 0
+    local f
+    for f in /usr/lib/llvm-*/lib/libclang.so* /usr/lib/llvm-*/lib/libclang-[0-9]*.so* \
+             /usr/lib/x86_64-linux-gnu/libclang.so* /usr/lib/x86_64-linux-gnu/libclang-[0-9]*.so*; do
+        [ -e "$f" ] && return 0
+    done
+    return 1
+}
 if command -v mpirun >/dev/null && command -v mpicc >/dev/null \
-    && { [ -n "${LIBCLANG_PATH:-}" ] || ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 \
-         || ls /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1; }; then
+    && echo '#include <mpi.h>' | mpicc -E -x c - >/dev/null 2>&1 && has_libclang; then
     # The MPI sweep test needs the binary built with MPI (a second build of
     # the library, with the `mpi` feature).
     cargo test --release --features mpi --test suite -- sweep::cluster_mpirun
 else
-    echo "note: OpenMPI or libclang not found: the MPI sweep test is skipped" \
+    echo "note: OpenMPI (with mpi.h) or libclang not found: the MPI sweep test is skipped" \
          "(apt-get install libopenmpi-dev openmpi-bin clang libclang-dev)" >&2
 fi
