@@ -7,16 +7,18 @@ use crate::config::Config;
 /// Cost of a particle-step on one core against the aspect ratio, for the
 /// estimate of `--dry-run`: `rodflow bench --particles 1000 --aspect-ratio A
 /// --friction 0.4 --inertial-number 0.001 --threads 1 --steps 3000
-/// --warmup 2000 --repeats 3` on the development machine (2026-12-17) (BENCHMARKS.md). `I = 1e-3`,
+/// --warmup 2000 --repeats 1`, the median of 9 rounds alternating over the
+/// aspect ratios, on the development machine (AMD EPYC, Zen 5; 2026-12-20;
+/// minima 8-15 % lower, BENCHMARKS.md). `I = 1e-3`,
 /// because the lowest inertial number dominates a grid's cost (100 times
 /// the steps per strain of `I = 0.1`); at `I = 0.1` they are 5-15% higher
 /// (more neighbour rebuilds), so the estimate of a grid is a few percent low.
 pub const MEASURED_US_PER_PARTICLE_STEP: &[(f64, f64)] = &[
-    (1.0, 0.134),
-    (1.5, 0.159),
-    (2.0, 0.176),
-    (2.5, 0.190),
-    (3.0, 0.204),
+    (1.0, 0.124),
+    (1.5, 0.158),
+    (2.0, 0.184),
+    (2.5, 0.185),
+    (3.0, 0.194),
 ];
 
 /// Seconds per particle-step at aspect ratio `alpha`: linear between the
