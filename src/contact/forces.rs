@@ -31,6 +31,11 @@ pub struct ContactSums {
     /// Power removed by the Coulomb truncation.
     pub sliding_power: f64,
     pub elastic_energy: f64,
+    /// `sum |xi|^2` of the tangential springs discarded at this evaluation
+    /// because their contacts opened (every step, not only full ones: the
+    /// branch is rare). [`crate::contact::LinearSpringDashpot::spring_energy`] turns
+    /// it into the energy lost with them.
+    pub released_spring: f64,
     pub contacts: u64,
     pub sliding: u64,
     /// Largest overlap relative to the smaller diameter of the pair.
@@ -49,6 +54,7 @@ impl ContactSums {
         self.collisional_power += o.collisional_power;
         self.sliding_power += o.sliding_power;
         self.elastic_energy += o.elastic_energy;
+        self.released_spring += o.released_spring;
         self.contacts += o.contacts;
         self.sliding += o.sliding;
         // Strictly larger: the earliest chunk wins ties, whatever the threads.

@@ -430,10 +430,11 @@ fn walk<L: ContactLaw, const AHEAD: bool>(
         }
         let (batch, detail) = (&mut pairs[from..to], &mut details[from..to]);
         touching.len = 0;
+        let released = &mut sums.released_spring;
         if p.spheres {
-            geometry::<true, AHEAD>(p, domain, batch, &mut touching);
+            geometry::<true, AHEAD>(p, domain, batch, &mut touching, released);
         } else {
-            geometry::<false, AHEAD>(p, domain, batch, &mut touching);
+            geometry::<false, AHEAD>(p, domain, batch, &mut touching, released);
         }
         let records = (b * BATCH, batch, detail);
         let out = (&mut *sums, &mut max_at);
@@ -480,13 +481,16 @@ fn pad3(a: &[[f64; BATCH]; 3], g: usize, len: usize) -> V4 {
     }
 }
 
-/// Phase 1: the geometry of every pair of the batch.
+/// Phase 1: the geometry of every pair of the batch. A pair found apart
+/// that was touching has its tangential spring discarded: `released` adds
+/// its `|xi|^2` (the contact law turns it into energy).
 #[inline(always)]
 fn geometry<const SPHERES: bool, const AHEAD: bool>(
     p: &PairView,
     domain: &LeesEdwardsBox,
     batch: &mut [Pair],
     out: &mut Touching,
+    released: &mut f64,
 ) {
     let len = batch.len();
     for g in (0..len).step_by(W) {
@@ -510,6 +514,7 @@ fn geometry<const SPHERES: bool, const AHEAD: bool>(
             if apart.lane(k) {
                 // Apart: clear the record once, then leave its cache line clean.
                 if pair.flags != 0 || pair.prepaid != 0.0 {
+                    *released += pair.spring.length_squared();
                     pair.flags = 0;
                     pair.prepaid = 0.0;
                     pair.spring = DVec3::ZERO;

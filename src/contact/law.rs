@@ -163,6 +163,13 @@ impl LinearSpringDashpot {
         }
     }
 
+    /// The elastic energy of tangential springs whose squared lengths sum
+    /// to `sum_xi2` (`ContactSums::released_spring`: the energy lost with
+    /// the springs of contacts that opened).
+    pub fn spring_energy(&self, sum_xi2: f64) -> f64 {
+        0.5 * sum_xi2 / self.tangential_stiffness
+    }
+
     /// Damping coefficient `b` for reduced mass `m_eff`.
     pub fn damping(&self, reduced_mass: f64) -> f64 {
         self.damping_per_sqrt_mass * reduced_mass.sqrt()

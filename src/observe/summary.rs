@@ -274,21 +274,38 @@ pub fn stop_reason(rows: &[Row], config: &Config) -> Stopped {
     }
 }
 
-/// `sigma_xy gamma_dot V = P_coll + P_slide` over the window: the means,
-/// the relative residual `1 - (<P_coll> + <P_slide>) / <shear_power>` and
-/// its error (block averaging of the per-row difference).
+/// `sigma_xy gamma_dot V = P_coll + P_slide + P_open + P_box + dE/dt` over
+/// the window: the means of the powers, and the relative residual
+/// `<shear_power - P_coll - P_slide - P_open - P_box - dE/dt> / <shear_power>`
+/// with its error (block averaging of the per-row values). `dE/dt` is the
+/// change of the stored energy (kinetic, rotational, elastic: values at the
+/// rows' ends) over each row: it averages to zero in a steady state, but
+/// taking it out of each row leaves only the sampling noise of the powers
+/// in the residual's error, not the energy the packing stores and releases
+/// on the time of the window.
 pub fn power_balance(kept: &[Row]) -> PowerBalance {
     let (w, c, s) = (col::shear_power, col::P_coll, col::P_slide);
-    let work: Vec<f64> = kept.iter().map(|r| r[w]).collect();
-    let (mean_work, _) = mean_and_error(&work);
+    let (o, b) = (col::P_open, col::P_box);
+    let mean = |k: usize| kept.iter().map(|r| r[k]).sum::<f64>() / kept.len() as f64;
+    let mean_work = mean(w);
+    let stored =
+        |r: &Row| r[col::kinetic_energy] + r[col::rotational_energy] + r[col::elastic_energy];
     let residual: Vec<f64> = kept
-        .iter()
-        .map(|r| (r[w] - r[c] - r[s]) / mean_work)
+        .windows(2)
+        .map(|pair| {
+            let (before, r) = (&pair[0], &pair[1]);
+            let storing = (stored(r) - stored(before)) / (r[col::time] - before[col::time]);
+            (r[w] - r[c] - r[s] - r[o] - r[b] - storing) / mean_work
+        })
         .collect();
     let (res, err) = mean_and_error(&residual);
     PowerBalance {
         shear_power: mean_work.into(),
-        dissipation: (mean_work * (1.0 - res)).into(),
+        dissipation: (mean(c) + mean(s) + mean(o)).into(),
+        collisional: mean(c).into(),
+        sliding: mean(s).into(),
+        opening: mean(o).into(),
+        box_control: mean(b).into(),
         residual: res.into(),
         residual_stderr: err.into(),
     }

@@ -95,12 +95,22 @@ pub struct SteadyWindow {
     pub drift: Vec<DriftRecord>,
 }
 
-/// `sigma_xy gamma_dot V` against the dissipated power over the window.
+/// `sigma_xy gamma_dot V` against where its energy goes, over the window
+/// (means of the time-series columns).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PowerBalance {
     pub shear_power: Num,
+    /// `P_coll + P_slide + P_open`: what the grains dissipate.
     pub dissipation: Num,
+    /// `P_coll`, `P_slide`, `P_open` (springs discarded by opening
+    /// contacts) and `P_box` (work on the box control).
+    pub collisional: Num,
+    pub sliding: Num,
+    pub opening: Num,
+    pub box_control: Num,
+    /// `1 - (dissipation + P_box + dE/dt) / shear_power` (see
+    /// `observe::summary::power_balance`).
     pub residual: Num,
     pub residual_stderr: Num,
 }

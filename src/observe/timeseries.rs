@@ -12,13 +12,16 @@
 //! `N2/p = (sigma_yy - sigma_zz)/p_yy` with `p_yy = -sigma_yy` of the same
 //! interval; `I` is imposed, `I_meas` and `I_v_meas` use the measured `p_yy`
 //! with the mean diameter and the volume-equivalent diameter;
+//! `P_open` the tangential spring energy discarded when contacts open (per
+//! unit time; see `contact::law`), `P_box` the work of the grains on the
+//! box control (`p dV/dt`: the barostat takes energy out of a fluctuating
+//! packing, in proportion to its gain and to the variance of `p_yy`);
 //! `collisional_fraction = P_coll / (P_coll + P_slide)`;
 //! `mu_coll = mu P_coll / shear_power = P_coll / (p_yy gamma_dot <V>)`
-//! (`<V>` the interval's mean volume), `mu_slide` likewise, so that
-//! `mu_coll + mu_slide = mu (1 - power_residual)` with
-//! `power_residual = 1 - (P_coll + P_slide) / shear_power` with
-//! `shear_power = sigma_xy gamma_dot V` (per row this fluctuates with the
-//! energy stored in the interval and the barostat's work; `summary.json`'s
+//! (`<V>` the interval's mean volume), `mu_slide` and `mu_open` likewise,
+//! and `power_residual = 1 - (P_coll + P_slide + P_open + P_box) /
+//! shear_power` with `shear_power = sigma_xy gamma_dot V` (per row this
+//! fluctuates with the energy stored in the interval; `summary.json`'s
 //! `power_balance` compares the means over the steady window);
 //! `v2 = <|v*|^2> / (gamma_dot d)^2` and per component; angles in degrees
 //! (see `observe::orientation`); `eps_loc`, `omega_loc` over `gamma_dot`
@@ -87,8 +90,11 @@ columns!(
     I_v_meas,
     kinetic_energy,
     rotational_energy,
+    elastic_energy,
     P_coll,
     P_slide,
+    P_open,
+    P_box,
     sliding_fraction,
     sigma_xx,
     sigma_yy,
@@ -99,6 +105,7 @@ columns!(
     collisional_fraction,
     mu_coll,
     mu_slide,
+    mu_open,
     power_residual,
     S,
     theta,
@@ -139,6 +146,10 @@ pub struct Sampler {
     stress: Tensor,
     p_coll: f64,
     p_slide: f64,
+    /// Tangential spring energy discarded by opening contacts, per `dt`.
+    p_open: f64,
+    /// Work of the grains on the box control, per `dt`.
+    p_box: f64,
     /// `sum sigma_xy gamma_dot V`: the power of the shear stress.
     shear_power: f64,
     contacts: u64,
@@ -153,6 +164,8 @@ impl Sampler {
         add(&mut self.stress, &stress);
         self.p_coll += sim.contacts.collisional_power;
         self.p_slide += sim.contacts.sliding_power;
+        self.p_open += sim.law.spring_energy(sim.contacts.released_spring) / sim.dt;
+        self.p_box += sim.box_work / sim.dt;
         self.shear_power += stress[0][1] * sim.domain.shear_rate * sim.domain.volume();
         self.contacts += sim.contacts.contacts;
         self.sliding += sim.contacts.sliding;
@@ -168,8 +181,13 @@ impl Sampler {
         let pc = &config.particles;
         let gd = sim.domain.shear_rate;
         let i_of = |d: f64| gd * d / (p / pc.density).sqrt();
-        let (p_coll, p_slide, shear_power) =
-            (self.p_coll / k, self.p_slide / k, self.shear_power / k);
+        let (p_coll, p_slide, p_open, p_box, shear_power) = (
+            self.p_coll / k,
+            self.p_slide / k,
+            self.p_open / k,
+            self.p_box / k,
+            self.shear_power / k,
+        );
         let o = orientation(&sim.particles.axis);
         let c = contact_stats(sim);
         let v2 = mean_square(&fluctuations_by_id(&sim.particles, &sim.domain));
@@ -205,8 +223,11 @@ impl Sampler {
             I_v_meas: i_of(volume_equivalent_diameter(pc.diameter, pc.aspect_ratio)),
             kinetic_energy: sim.kinetic_energy(),
             rotational_energy: sim.rotational_energy,
+            elastic_energy: sim.contacts.elastic_energy,
             P_coll: p_coll,
             P_slide: p_slide,
+            P_open: p_open,
+            P_box: p_box,
             sliding_fraction: ratio(self.sliding as f64, self.contacts as f64).max(0.0),
             sigma_xx: s[0][0],
             sigma_yy: s[1][1],
@@ -217,7 +238,8 @@ impl Sampler {
             collisional_fraction: ratio(p_coll, p_coll + p_slide),
             mu_coll: s[0][1] / p * ratio(p_coll, shear_power),
             mu_slide: s[0][1] / p * ratio(p_slide, shear_power),
-            power_residual: 1.0 - ratio(p_coll + p_slide, shear_power),
+            mu_open: s[0][1] / p * ratio(p_open, shear_power),
+            power_residual: 1.0 - ratio(p_coll + p_slide + p_open + p_box, shear_power),
             S: o.s,
             theta: o.theta_director,
             theta_arg: o.theta_arg,

@@ -63,6 +63,9 @@ pub struct Simulation {
     pub(crate) kinetic: Tensor,
     /// Rotational kinetic energy after the last step.
     pub(crate) rotational_energy: f64,
+    /// Energy the box control took out of the grains in the last step:
+    /// `p dV`, `p` the pressure it acted on, `dV` the change of volume.
+    pub(crate) box_work: f64,
     /// Blow-up limit on the overlap relative to the smaller diameter of
     /// the pair, checked after every force evaluation.
     pub(crate) max_overlap: f64,
@@ -113,6 +116,9 @@ getters! {
     strain / strain: f64;
     /// Rotational kinetic energy after the last step.
     rotational_energy / rotational_energy: f64;
+    /// Energy the box control took out of the grains in the last step
+    /// (`p dV`).
+    box_work / box_work: f64;
     /// The blow-up limit on overlaps (`run.max_overlap`).
     max_overlap / max_overlap: f64;
     }
@@ -141,6 +147,7 @@ impl Simulation {
             contacts: ContactSums::default(),
             kinetic: [[0.0; 3]; 3],
             rotational_energy: 0.0,
+            box_work: 0.0,
             max_overlap: DEFAULT_MAX_OVERLAP,
             timers: StageTimers::default(),
             scratch_pairs: ForceScratch::default(),
@@ -196,7 +203,7 @@ impl Simulation {
         self.strain += self.domain.shear_rate * dt;
         // Kick, drift, the barostat's rescaling (from the last measured
         // pressure) and the velocities the forces need: one pass.
-        let rescale = self.box_rescaling();
+        let (rescale, box_pressure) = self.box_rescaling();
         let n = self.particles.len();
         let (displacement, axis_ref) = self.neighbours.moves_mut(n);
         let moved = integrate::first_half(
@@ -211,11 +218,14 @@ impl Simulation {
             dt,
         );
         lap.lap(&mut self.timers.integration);
+        self.box_work = 0.0;
         if let Some(scale) = rescale {
+            let volume = self.domain.volume();
             self.domain.lx *= scale.x;
             self.domain.ly *= scale.y;
             self.domain.lz *= scale.z;
             self.domain.offset *= scale.x;
+            self.box_work = box_pressure * (self.domain.volume() - volume);
         }
         if !(moved.step <= self.neighbours.skin) {
             return Err(self.displacement_error(moved.step, moved.who));
@@ -329,24 +339,25 @@ impl Simulation {
     }
 
     /// The barostat's scale factors of the box sides for this step,
-    /// `exp(rate dt)` from the last measured pressure (`None`: no change).
-    /// The step applies them to the positions in its drift pass
-    /// (`integrate::FirstHalf::rescale`) and then to the box.
-    fn box_rescaling(&self) -> Option<glam::DVec3> {
+    /// `exp(rate dt)` from the last measured pressure (`None`: no change),
+    /// and that pressure. The step applies them to the positions in its
+    /// drift pass (`integrate::FirstHalf::rescale`) and then to the box.
+    fn box_rescaling(&self) -> (Option<glam::DVec3>, f64) {
         let p = match self.barostat.mode {
-            BarostatMode::Off => return None,
+            BarostatMode::Off => return (None, 0.0),
             BarostatMode::Y => self.pressure_yy(),
             BarostatMode::Isotropic => self.pressure(),
         };
         let rate = self.barostat.strain_rate(p);
         if rate == 0.0 {
-            return None;
+            return (None, p);
         }
         let s = (rate * self.dt).exp();
-        Some(match self.barostat.mode {
+        let scale = match self.barostat.mode {
             BarostatMode::Y => glam::DVec3::new(1.0, s, 1.0),
             _ => glam::DVec3::splat(s),
-        })
+        };
+        (Some(scale), p)
     }
 
     /// Cauchy stress of the last step (contact part from the last force

@@ -116,7 +116,10 @@ fn a_short_sheared_run_writes_every_observable() {
     let rows = &outcome.rows;
     let k = |c: &str| rodflow::observe::column(c);
     for r in rows {
-        let p = r[k("mu_coll")] + r[k("mu_slide")];
+        let p = r[k("mu_coll")]
+            + r[k("mu_slide")]
+            + r[k("mu_open")]
+            + r[k("mu")] * r[k("P_box")] / r[k("shear_power")];
         assert_relative_eq!(
             p,
             r[k("mu")] * (1.0 - r[k("power_residual")]),
