@@ -12,7 +12,7 @@
 //! 4. switch on the shear: velocities get the mean profile `gamma_dot y x`,
 //!    the barostat controls `L_y` only, and clocks restart at zero.
 
-use crate::config::Config;
+use crate::config::{BoxControl, Config};
 use crate::contact::LinearSpringDashpot;
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
@@ -157,6 +157,35 @@ pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
         gain: config.shear.barostat_gain,
         rate_scale: config.particles.diameter / (config.contact.stiffness * d.collision_time),
         fast_compression: None,
+        target_ly: 0.0,
+        ramp_rate: 0.0,
+    }
+}
+
+/// `L_y` changes by at most this fraction per unit strain on its way to an
+/// imposed volume (`shear.control = "volume"`): slower than the shear, so
+/// the packing dilates or compacts through flowing states.
+pub const VOLUME_RAMP_PER_STRAIN: f64 = 0.1;
+
+/// The box control of the shear (`shear.control`) for a packing `sim`
+/// about to be sheared.
+pub fn shear_box_control(config: &Config, sim: &Simulation) -> Barostat {
+    match config.shear.control {
+        BoxControl::Pressure => barostat(config, BarostatMode::Y),
+        BoxControl::Volume => {
+            let phi = config.shear.volume_fraction;
+            let d = &sim.domain;
+            let target_ly = if phi > 0.0 {
+                sim.particles.total_volume() / (phi * d.lx * d.lz)
+            } else {
+                d.ly
+            };
+            Barostat {
+                target_ly,
+                ramp_rate: VOLUME_RAMP_PER_STRAIN * config.derived().shear_rate,
+                ..barostat(config, BarostatMode::Volume)
+            }
+        }
     }
 }
 
@@ -284,7 +313,7 @@ pub fn start_shear(sim: &mut Simulation, config: &Config) {
     let d = config.derived();
     sim.domain.shear_rate = d.shear_rate;
     sim.domain.offset = 0.0;
-    sim.barostat = barostat(config, BarostatMode::Y);
+    sim.barostat = shear_box_control(config, sim);
     for (x, v) in sim.particles.pos.iter().zip(sim.particles.vel.iter_mut()) {
         v.x += d.shear_rate * x.y;
     }

@@ -117,8 +117,11 @@ keys! {
         v => (0.0..=10.0).contains(&v), "0 <= I <= 10";
     "shear" shear.pressure: "imposed normal stress p_y = -sigma_yy, in units of k/d",
         v => v > 0.0 && v.is_finite(), "a finite positive number (in units of k/d)";
+    "shear" shear.control: "what holds the box during the shear: \"pressure\" (the barostat keeps <p_yy> = p_y; the paper's) or \"volume\" (L_y fixed at shear.volume_fraction)";
     "shear" shear.barostat_gain: "g in d ln(L_y)/dt = g (p_yy - p_y) d / (k t_c)",
         v => v > 0.0 && v <= 10.0, "0 < g <= 10";
+    "shear" shear.volume_fraction: "with control = \"volume\": the volume fraction held (L_y goes there at 10 % per unit strain, then stays); 0 = the prepared packing's",
+        v => (0.0..1.0).contains(&v), "0 (the prepared packing's) <= phi < 1";
     "box" box_shape.lx_over_ly: "initial L_x / L_y of the box",
         v => v > 0.1 && v < 10.0, "0.1 < Lx/Ly < 10";
     "box" box_shape.lz_over_ly: "initial L_z / L_y of the box",

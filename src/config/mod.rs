@@ -83,7 +83,9 @@ impl Default for ContactConfig {
 pub struct ShearConfig {
     pub inertial_number: f64,
     pub pressure: f64,
+    pub control: BoxControl,
     pub barostat_gain: f64,
+    pub volume_fraction: f64,
 }
 
 impl Default for ShearConfig {
@@ -91,9 +93,23 @@ impl Default for ShearConfig {
         Self {
             inertial_number: 0.1,
             pressure: 1e-3,
+            control: BoxControl::Pressure,
             barostat_gain: 1.0,
+            volume_fraction: 0.0,
         }
     }
+}
+
+/// What holds the box during the shear (`shear.control`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BoxControl {
+    /// Imposed normal stress: the barostat adjusts `L_y` so that
+    /// `<p_yy> = p_y` (the paper's).
+    Pressure,
+    /// Imposed volume: `L_y` goes to the volume fraction
+    /// `shear.volume_fraction` (0: the prepared packing's) and stays.
+    Volume,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -534,6 +550,15 @@ impl Config {
                     r.strain
                 ),
             )?;
+        }
+        if s.control == BoxControl::Pressure && s.volume_fraction != 0.0 {
+            return Err(ConfigError::OutOfRange {
+                key: "shear.volume_fraction".into(),
+                value: s.volume_fraction.to_string(),
+                allowed: "0 with shear.control = \"pressure\" (the volume fraction is imposed \
+                          only with shear.control = \"volume\")"
+                    .into(),
+            });
         }
         let d = self.derived();
         if r.dt > 0.0 {

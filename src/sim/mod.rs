@@ -345,16 +345,16 @@ impl Simulation {
     fn box_rescaling(&self) -> (Option<glam::DVec3>, f64) {
         let p = match self.barostat.mode {
             BarostatMode::Off => return (None, 0.0),
-            BarostatMode::Y => self.pressure_yy(),
+            BarostatMode::Y | BarostatMode::Volume => self.pressure_yy(),
             BarostatMode::Isotropic => self.pressure(),
         };
-        let rate = self.barostat.strain_rate(p);
+        let rate = self.barostat.strain_rate(p, self.domain.ly, self.dt);
         if rate == 0.0 {
             return (None, p);
         }
         let s = (rate * self.dt).exp();
         let scale = match self.barostat.mode {
-            BarostatMode::Y => glam::DVec3::new(1.0, s, 1.0),
+            BarostatMode::Y | BarostatMode::Volume => glam::DVec3::new(1.0, s, 1.0),
             _ => glam::DVec3::splat(s),
         };
         (Some(scale), p)

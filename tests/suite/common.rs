@@ -14,6 +14,8 @@ pub fn no_barostat() -> Barostat {
         gain: 0.0,
         rate_scale: 0.0,
         fast_compression: None,
+        target_ly: 0.0,
+        ramp_rate: 0.0,
     }
 }
 

@@ -145,6 +145,8 @@ fn crossing_the_boundary_is_continuous() {
         gain: 0.0,
         rate_scale: 0.0,
         fast_compression: None,
+        target_ly: 0.0,
+        ramp_rate: 0.0,
     };
     let law = LinearSpringDashpot::new(1.0, 0.5, 0.4, false);
     let dt = 0.05;

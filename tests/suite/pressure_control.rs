@@ -1,33 +1,114 @@
-//! Pressure control: in steady state the mean p_yy is at p_y (within 1%
+//! Box control: in steady state the mean p_yy is at p_y (within 1%
 //! or three standard errors), and the measured friction depends only weakly
 //! on the barostat gain. At 500 rods a softer control (larger pressure
 //! fluctuations: 21% per row at g = 0.5 against 9% at g = 2) gives a
 //! friction higher by 3-5% (seeds 1 and 7); the test bounds that at 6%.
+//! At imposed volume (`shear.control = "volume"`) the box goes to its
+//! volume fraction and stays, and at the volume a pressure-controlled run
+//! reached the pressure comes out at `p_y`.
 
-use rodflow::runner::{run, Silent};
+use rodflow::observe::column;
+use rodflow::runner::{run, Outcome, Silent};
 use rodflow::Config;
 
-/// Steady-state (mean, stderr) of `mu` and `p_yy` of a 500-rod run at I = 0.1.
-fn steady(gain: f64) -> ((f64, f64), (f64, f64)) {
-    let cfg = Config::from_toml(&format!(
-        "[particles]\ncount = 500\n[shear]\nbarostat_gain = {gain}\n[run]\nstrain = 10\n"
+/// A 500-rod run at I = 0.1 of 10 strain with `toml` added, in a
+/// temporary directory.
+fn outcome(toml: &str) -> Outcome {
+    outcome_of(&format!(
+        "[particles]\ncount = 500\n[run]\nstrain = 10\n{toml}"
     ))
-    .unwrap();
+}
+
+/// The run of the configuration `toml`, in a temporary directory.
+fn outcome_of(toml: &str) -> Outcome {
+    let cfg = Config::from_toml(toml).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let outcome = run(&cfg, dir.path(), &mut Silent).unwrap();
-    let s = &serde_json::to_value(&outcome.summary).unwrap();
-    let get = |k: &str| {
-        (
-            s[k]["mean"].as_f64().unwrap(),
-            s[k]["stderr"].as_f64().unwrap(),
-        )
-    };
+    run(&cfg, dir.path(), &mut Silent).unwrap()
+}
+
+/// Steady-state (mean, stderr) of `key` of a finished run.
+fn get(o: &Outcome, key: &str) -> (f64, f64) {
+    let s = &serde_json::to_value(&o.summary).unwrap();
+    (
+        s[key]["mean"].as_f64().unwrap(),
+        s[key]["stderr"].as_f64().unwrap(),
+    )
+}
+
+/// Steady-state (mean, stderr) of `mu` and `p_yy` at barostat gain `gain`.
+fn steady(gain: f64) -> ((f64, f64), (f64, f64)) {
+    let o = outcome(&format!("[shear]\nbarostat_gain = {gain}\n"));
     println!(
         "gain {gain}: mu = {:?}, p_yy = {:?}",
-        get("mu"),
-        get("p_yy")
+        get(&o, "mu"),
+        get(&o, "p_yy")
     );
-    (get("mu"), get("p_yy"))
+    (get(&o, "mu"), get(&o, "p_yy"))
+}
+
+/// The box goes to the imposed volume fraction at the ramp's rate (10 %
+/// of L_y per unit strain: the distance from the prepared packing's, less
+/// than 10 %, within one strain) and stays there exactly.
+#[test]
+fn imposed_volume_is_reached_and_held() {
+    let phi = 0.56;
+    let o = outcome_of(&format!(
+        "[particles]\ncount = 300\n[shear]\ncontrol = \"volume\"\nvolume_fraction = {phi}\n[run]\nstrain = 2\n"
+    ));
+    let (strain, phi_col, ly) = (column("strain"), column("phi"), column("Ly"));
+    let first = &o.rows[0];
+    assert!(
+        (first[phi_col] - phi).abs() > 1e-3,
+        "starts at {}",
+        first[phi_col]
+    );
+    let held: Vec<_> = o.rows.iter().filter(|r| r[strain] > 1.0).collect();
+    assert!(!held.is_empty());
+    for r in &held {
+        assert!(
+            (r[phi_col] / phi - 1.0).abs() < 1e-11,
+            "phi {} at strain {}",
+            r[phi_col],
+            r[strain]
+        );
+        assert_eq!(r[ly], held[0][ly]);
+    }
+    // The box moved monotonically on its way: at most 10 % per strain.
+    for w in o.rows.windows(2) {
+        let rate = (w[1][ly] / w[0][ly]).ln().abs() / (w[1][strain] - w[0][strain]);
+        assert!(rate <= 0.1 * (1.0 + 1e-9), "{rate} per strain");
+    }
+}
+
+/// At the mean volume fraction of a pressure-controlled run (same packing,
+/// same seed), a run at imposed volume measures p_yy = p_y and the same mu,
+/// within 3 combined standard errors (plus 3 %: the two ensembles differ
+/// at finite N).
+#[test]
+fn imposed_volume_at_the_pressure_runs_volume_gives_its_pressure() {
+    let pressure = outcome("");
+    let (phi, _) = get(&pressure, "phi");
+    let volume = outcome(&format!(
+        "[shear]\ncontrol = \"volume\"\nvolume_fraction = {phi}\n"
+    ));
+    let p_y = Config::default().shear.pressure;
+    let (p, ep) = get(&volume, "p_yy");
+    let (mu_p, e_p) = get(&pressure, "mu");
+    let (mu_v, e_v) = get(&volume, "mu");
+    println!("phi {phi}: pressure run mu = {mu_p} +- {e_p}; volume run p_yy/p_y = {} +- {}, mu = {mu_v} +- {e_v}", p / p_y, ep / p_y);
+    assert!(
+        (p / p_y - 1.0).abs() < 3.0 * ep / p_y + 0.03,
+        "<p_yy>/p_y = {} +- {}",
+        p / p_y,
+        ep / p_y
+    );
+    assert!(
+        (mu_v - mu_p).abs() < 3.0 * (e_p * e_p + e_v * e_v).sqrt() + 0.03 * mu_p,
+        "mu {mu_v} +- {e_v} (volume) vs {mu_p} +- {e_p} (pressure)"
+    );
+    // No barostat work at imposed volume once the box is there.
+    let (p_box, _) = get(&volume, "P_box");
+    assert_eq!(p_box, 0.0);
 }
 
 #[test]
