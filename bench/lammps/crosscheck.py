@@ -49,10 +49,19 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
 
 # The cases: (mu_p, I) for every seed. Full: mu_p in {0, 0.1, 0.5, 1} at
-# I in {0.01, 0.03, 0.1}; quick: two cases at I = 0.1.
-FULL = [(mu, i) for mu in (0.0, 0.1, 0.5, 1.0) for i in (0.01, 0.03, 0.1)]
+# I in {0.01, 0.03, 0.1}, and mu_p = 10 at I = 0.01 and 0.1 (where the
+# tensile damping force and the cap on |F_n| matter most); quick: two
+# cases at I = 0.1.
+FULL = [(mu, i) for mu in (0.0, 0.1, 0.5, 1.0) for i in (0.01, 0.03, 0.1)] + [
+    (10.0, 0.01),
+    (10.0, 0.1),
+]
 QUICK = [(0.1, 0.1), (0.5, 0.1)]
-QUANTITIES = ("mu", "p_yy_over_p", "phi", "z")
+# N1 and N2 are over the imposed p_y (row by row, (sigma_xx - sigma_yy) / p_y
+# and (sigma_yy - sigma_zz) / p_y): means of linear quantities, so that an
+# interval average (rodflow's rows) and an instantaneous value (LAMMPS's
+# thermo lines) estimate the same thing.
+QUANTITIES = ("mu", "p_yy_over_p", "phi", "z", "N1_over_p_y", "N2_over_p_y")
 
 
 def block_error(x):
@@ -98,6 +107,8 @@ def rodflow_case(args, mu_p, inertial, seed, work):
         "p_yy_over_p": [float(r["p_yy"]) / p for r in rows],
         "phi": [float(r["phi"]) for r in rows],
         "z": [float(r["z"]) for r in rows],
+        "N1_over_p_y": [(float(r["sigma_xx"]) - float(r["sigma_yy"])) / p for r in rows],
+        "N2_over_p_y": [(float(r["sigma_yy"]) - float(r["sigma_zz"])) / p for r in rows],
     }
     strain = [float(r["strain"]) for r in rows]
     return estimate(strain, series, args.start), out
@@ -190,7 +201,7 @@ def lammps_case(args, run_dir, work):
                 continue
             if on and words and words[0] == "Loop":
                 break
-            if on and len(words) == 6:
+            if on and len(words) == 8:
                 try:
                     rows.append([float(w) for w in words])
                 except ValueError:
@@ -198,9 +209,18 @@ def lammps_case(args, run_dir, work):
     rows = np.asarray(rows)
     if len(rows) < 10:
         raise RuntimeError(f"LAMMPS gave {len(rows)} thermo rows; see {screen}")
-    step, _ly, sxy, pyy, z, phi = rows.T
+    step, _ly, sxy, pyy, z, phi, pxx, pzz = rows.T
     strain = step * strain_per_step
-    series = {"mu": sxy / pyy, "p_yy_over_p": pyy / args.pressure, "phi": phi, "z": z}
+    p = args.pressure
+    series = {
+        "mu": sxy / pyy,
+        "p_yy_over_p": pyy / p,
+        "phi": phi,
+        "z": z,
+        # sigma = -P: N1 = sigma_xx - sigma_yy = P_yy - P_xx, N2 = P_zz - P_yy.
+        "N1_over_p_y": (pyy - pxx) / p,
+        "N2_over_p_y": (pzz - pyy) / p,
+    }
     return estimate(strain, series, args.start)
 
 

@@ -41,11 +41,32 @@ pub struct PowerLawFit {
     pub beta_at_bound: bool,
     /// `beta` was fixed, not fitted (`beta_err` is 0, `dof = n - 2`).
     pub beta_fixed: bool,
+    /// The errors and covariance were multiplied by this
+    /// (`sqrt(chi2/dof)` where it exceeds 1, or for an unweighted fit; 1
+    /// otherwise).
+    pub error_scale: f64,
+    /// Weighted by the points' errors; `false`: some points had none that
+    /// could be measured, all were weighted alike and the errors come from
+    /// the scatter about the fit (`chi2` and the p-value are then NaN).
+    pub weighted: bool,
 }
 
 impl PowerLawFit {
     pub fn eval(&self, x: f64) -> f64 {
         self.x_c + self.x_1 * x.powf(self.beta)
+    }
+
+    /// The parameters' errors and covariance multiplied by `factor`.
+    pub fn scale_errors(&mut self, factor: f64) {
+        self.x_c_err *= factor;
+        self.x_1_err *= factor;
+        self.beta_err *= factor;
+        for row in &mut self.covariance {
+            for c in row.iter_mut() {
+                *c *= factor * factor;
+            }
+        }
+        self.error_scale *= factor;
     }
 }
 
@@ -155,6 +176,8 @@ pub fn fit_power_law(points: &[Point]) -> Option<PowerLawFit> {
         },
         beta_at_bound: !(BETA_MIN * 1.01..=BETA_MAX * 0.99).contains(&beta),
         beta_fixed: false,
+        error_scale: 1.0,
+        weighted: true,
     })
 }
 
@@ -208,6 +231,8 @@ pub fn fit_power_law_fixed(points: &[Point], beta: f64) -> Option<PowerLawFit> {
         },
         beta_at_bound: false,
         beta_fixed: true,
+        error_scale: 1.0,
+        weighted: true,
     })
 }
 

@@ -144,25 +144,29 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
             .map(|(k, v)| (k.clone(), v.parse().unwrap_or(f64::NAN)))
             .collect();
         for q in &options.quantities {
+            // Points with their error; an error that could not be measured
+            // (NaN) is kept as such, and the group is then fitted unweighted.
             let mut points: Vec<Point> = rows
                 .iter()
                 .filter_map(|r| {
                     let x = r.param(INERTIAL_NUMBER)?;
-                    let (y, sigma) = r.with_error(q)?;
-                    (x >= options.i_min * (1.0 - 1e-9)
+                    let m = r.measured(q)?;
+                    (m.mean.is_finite()
+                        && x >= options.i_min * (1.0 - 1e-9)
                         && x <= options.i_max * (1.0 + 1e-9)
-                        && sigma > 0.0)
-                        .then_some(Point { x, y, sigma })
+                        && !(m.err <= 0.0))
+                        .then_some(Point {
+                            x,
+                            y: m.mean,
+                            sigma: m.err,
+                        })
                 })
                 .collect();
             points.sort_by(|a, b| a.x.total_cmp(&b.x));
-            let fit = match options.beta {
-                Some(beta) => fit_power_law_fixed(&points, beta),
-                None => fit_power_law(&points),
-            };
+            let fit = fit_points(&points, options.beta);
             let reason = fit.is_none().then(|| {
                 format!(
-                    "{} points with an error bar in {} <= I <= {}: {} distinct I are needed",
+                    "{} points in {} <= I <= {}: {} distinct I are needed",
                     points.len(),
                     options.i_min,
                     options.i_max,
@@ -185,6 +189,42 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
         }
     }
     out
+}
+
+/// The power-law fit of `points` (`beta` fixed if given), weighted by
+/// `1/sigma^2`. Its errors are scaled by `sqrt(chi2/dof)` where that
+/// exceeds 1: the points scatter more than their errors say, and the
+/// parameters are then no better known than the scatter allows. If some
+/// points have no error (not measurable in their windows), every point is
+/// weighted alike and the errors come from the scatter about the fit
+/// (`sqrt(chi2/dof)` of unit weights; none without a degree of freedom).
+pub fn fit_points(points: &[Point], beta: Option<f64>) -> Option<PowerLawFit> {
+    let weighted = points.iter().all(|p| p.sigma.is_finite());
+    let alike: Vec<Point>;
+    let used = if weighted {
+        points
+    } else {
+        alike = points.iter().map(|p| Point { sigma: 1.0, ..*p }).collect();
+        &alike
+    };
+    let mut fit = match beta {
+        Some(beta) => fit_power_law_fixed(used, beta),
+        None => fit_power_law(used),
+    }?;
+    let per_dof = if fit.dof > 0 {
+        fit.chi2 / fit.dof as f64
+    } else {
+        f64::NAN
+    };
+    if !weighted {
+        fit.scale_errors(per_dof.sqrt());
+        fit.weighted = false;
+        fit.chi2 = f64::NAN;
+        fit.p_value = f64::NAN;
+    } else if per_dof > 1.0 {
+        fit.scale_errors(per_dof.sqrt());
+    }
+    Some(fit)
 }
 
 /// Fit the sweep in `dir` and write `dir/fits.csv` and `dir/fits.json`.
@@ -261,6 +301,19 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Data
                 if p.dof == 0 {
                     note.push("exact fit, no goodness-of-fit test".to_string());
                 }
+                if !p.weighted {
+                    let missing = f.points.iter().filter(|x| !x.sigma.is_finite()).count();
+                    note.push(format!(
+                        "unweighted: {missing} of {} points have no measurable error bar; \
+                         errors from the scatter about the fit",
+                        f.points.len()
+                    ));
+                } else if p.error_scale > 1.0 {
+                    note.push(format!(
+                        "errors scaled by sqrt(chi2/dof) = {:.2}",
+                        p.error_scale
+                    ));
+                }
                 if !f.undetermined.is_empty() {
                     note.push(format!(
                         "not determined: {} (try --beta 1 or more I)",
@@ -285,7 +338,9 @@ pub fn fit_sweep(dir: &Path, options: &FitOptions) -> Result<Vec<GroupFit>, Data
         .map_err(|e| DataError::write(&csv_path)(e.to_string()))?;
     write_atomic(&csv_path, &bytes).map_err(DataError::write(&csv_path))?;
     let json = serde_json::json!({
-        "model": "X(I) = X_c + X_1 I^beta, weighted by 1/stderr^2 of the steady-state means",
+        "model": "X(I) = X_c + X_1 I^beta, weighted by 1/stderr^2 of the steady-state means \
+                  (errors scaled by sqrt(chi2/dof) where it exceeds 1; unweighted, errors from \
+                  the scatter, where a point has no measurable error)",
         "I_range": [options.i_min, options.i_max],
         "beta_fixed": options.beta,
         "beta_range": [fit::BETA_MIN, fit::BETA_MAX],
@@ -316,6 +371,8 @@ mod tests {
             p_value,
             beta_at_bound: at_bound,
             beta_fixed: false,
+            error_scale: 1.0,
+            weighted: true,
         }
     }
 

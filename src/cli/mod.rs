@@ -172,6 +172,21 @@ pub enum Command {
         #[arg(long, value_delimiter = ',', default_value = "lammps,literature,paper")]
         fail_on: Vec<CheckGroup>,
     },
+    /// Recompute a finished run's steady-state statistics from its
+    /// timeseries.csv with this version's estimators (steady window, error
+    /// bars, drift, power balance) and print them; --write replaces its
+    /// summary.json (run record and distributions kept). For runs made
+    /// before an estimator changed.
+    Summary {
+        /// A run directory (with timeseries.csv and config.toml).
+        dir: PathBuf,
+        /// Replace DIR/summary.json with the recomputed statistics.
+        #[arg(long)]
+        write: bool,
+        /// Print the recomputed summary.json instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the full default configuration as commented TOML.
     Config,
     /// Time the step on a steady sheared packing (prepared once, then timed).
@@ -281,10 +296,91 @@ impl From<miette::Report> for Failure {
     }
 }
 
+/// The main steady-state values of a summary, one per line, with their
+/// error bars ("not measurable" where the window cannot give one).
+fn summary_table(s: &crate::observe::summary_json::Summary) -> String {
+    let w = &s.steady_window;
+    let mut out = format!(
+        "steady window: strain {:.2} to {:.2} ({} rows; {}{})\n",
+        w.from_strain.get(),
+        w.to_strain.get(),
+        w.rows,
+        w.method,
+        if w.cut_at_half_the_run {
+            "; cut at half the run: run longer"
+        } else {
+            ""
+        }
+    );
+    for q in [
+        "mu",
+        "p_yy",
+        "phi",
+        "z",
+        "N1_over_p",
+        "N2_over_p",
+        "S",
+        "theta",
+        "var_2theta",
+        "var_2phi",
+        "v2",
+    ] {
+        let c = s.column(q);
+        let err = c.stderr.get();
+        out.push_str(&format!(
+            "{q:>12} = {:.6} {}\n",
+            c.mean.get(),
+            if err.is_finite() {
+                format!("+- {err:.2e} (tau {:.1} rows)", c.tau_rows.get())
+            } else {
+                "(error not measurable in the window)".to_string()
+            }
+        ));
+    }
+    for d in &w.drift {
+        out.push_str(&format!(
+            "drift: {} {:.5} -> {:.5} ({:.1} standard errors)\n",
+            d.column,
+            d.first_half.get(),
+            d.second_half.get(),
+            d.sigmas.get()
+        ));
+    }
+    if !w.drift_not_judged.is_empty() {
+        out.push_str(&format!(
+            "drift not judged (correlation time not measurable): {}\n",
+            w.drift_not_judged.join(", ")
+        ));
+    }
+    let b = &s.power_balance;
+    out.push_str(&format!(
+        "power balance residual: {:+.4} +- {:.4}\n",
+        b.residual.get(),
+        b.residual_stderr.get()
+    ));
+    out
+}
+
 fn dispatch(command: Command) -> Result<(), Failure> {
     match command {
         Command::Config => {
             print!("{}", template::default_toml());
+            Ok(())
+        }
+        Command::Summary { dir, write, json } => {
+            let summary =
+                crate::observe::summary::restate(&dir).map_err(|e| miette::miette!("{e}"))?;
+            if json {
+                print!("{}", summary.to_json());
+            } else {
+                print!("{}", summary_table(&summary));
+            }
+            if write {
+                let path = dir.join("summary.json");
+                crate::io::write_atomic(&path, summary.to_json().as_bytes())
+                    .map_err(|e| miette::miette!("writing {}: {e}", path.display()))?;
+                eprintln!("wrote {}", path.display());
+            }
             Ok(())
         }
         Command::Validate {
@@ -646,22 +742,47 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
         );
         let strain = s.run.strain;
         let json = |x: f64| serde_json::json!(x);
+        // Records of the first versions name no quantity: they targeted mu.
+        let quantity = |e: &crate::observe::summary_json::PrecisionRecord| {
+            if e.quantity.is_empty() {
+                "mu".to_string()
+            } else {
+                e.quantity.clone()
+            }
+        };
         match &s.run.stopped {
             Some(Stopped::TargetStderr(e)) => eprintln!(
-                "stopped at strain {strain:.2}: the standard error of mu reached run.target_stderr = {}",
+                "stopped at strain {strain:.2}: the standard error of {} reached run.target_stderr = {}",
+                quantity(e),
                 json(e.target_stderr)
             ),
-            Some(Stopped::MaxStrain(e)) => eprintln!(
-                "warning: stopped at run.max_strain = {strain:.2} before the standard error of mu \
-                 ({}) reached run.target_stderr = {}{}",
-                json(e.mu_stderr.get()),
-                json(e.target_stderr),
-                if e.mu_drifts {
-                    " (mu drifts within the window)"
-                } else {
-                    ""
+            Some(Stopped::MaxStrain(e)) => {
+                let mut why = Vec::new();
+                if !e.error_judged {
+                    why.push("its error is not measurable in the window".to_string());
                 }
-            ),
+                if e.drifts {
+                    why.push(format!("{} drifts within the window", quantity(e)));
+                }
+                if !e.unsettled.is_empty() {
+                    why.push(format!(
+                        "{} still drift or cannot be judged: the rods are still aligning",
+                        e.unsettled.join(" and ")
+                    ));
+                }
+                eprintln!(
+                    "warning: stopped at run.max_strain = {strain:.2} before the standard error of {} \
+                     ({}) reached run.target_stderr = {}{}",
+                    quantity(e),
+                    json(e.stderr.get()),
+                    json(e.target_stderr),
+                    if why.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({})", why.join("; "))
+                    }
+                )
+            }
             _ => {}
         }
         if s.steady_window.cut_at_half_the_run {

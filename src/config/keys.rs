@@ -153,6 +153,7 @@ keys! {
     "run" run.target_stderr (resumable): "0 = off; else past run.strain go on, a block_strain at a time, until mu's steady standard error is this small",
         v => v >= 0.0 && v.is_finite(), "0 (off: the run ends at run.strain) or a positive standard error of mu (e.g. 0.005)";
     "run" run.max_strain (resumable): "with target_stderr: the longest strain the run may reach";
+    "run" run.target_quantity (resumable): "with target_stderr: the time-series column whose standard error it is (rods also wait for theta and S to settle)";
     "output" output.sample_strain (resumable): "strain between two rows of timeseries.csv (each row averages over its interval)",
         v => v > 0.0, "a positive strain interval";
     "output" output.measure_every_steps (resumable): "steps between the measured steps (stress, powers, contacts) that a row averages; 1 = every step",

@@ -182,6 +182,8 @@ pub struct RunConfig {
     pub target_stderr: f64,
     /// With `target_stderr`: the longest strain the run may reach.
     pub max_strain: f64,
+    /// The time-series column whose error `target_stderr` is (`"mu"`).
+    pub target_quantity: String,
 }
 
 impl Default for RunConfig {
@@ -195,6 +197,7 @@ impl Default for RunConfig {
             max_overlap: crate::sim::DEFAULT_MAX_OVERLAP,
             target_stderr: 0.0,
             max_strain: 100.0,
+            target_quantity: "mu".into(),
         }
     }
 }
@@ -550,6 +553,18 @@ impl Config {
                     r.strain
                 ),
             )?;
+        }
+        if crate::observe::timeseries::measured(&r.target_quantity).is_none() {
+            return Err(ConfigError::OutOfRange {
+                key: "run.target_quantity".into(),
+                value: format!("{:?}", r.target_quantity),
+                allowed: format!(
+                    "a column of timeseries.csv: {}",
+                    crate::sweep::index::quantities()
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
         }
         if s.control == BoxControl::Pressure && s.volume_fraction != 0.0 {
             return Err(ConfigError::OutOfRange {

@@ -33,31 +33,29 @@ pub fn mean_and_error(x: &[f64]) -> (f64, f64) {
     (m, best)
 }
 
-/// The stated error of a steady mean: the larger of the blocking and the
-/// autocorrelation estimates (blocking alone under-reads when the
-/// correlation time approaches the longest blocks it can use).
+/// The stated error of a steady mean ([`ar1_error`]), with the two older
+/// estimates beside it for comparison: block averaging and Sokal's
+/// windowed autocorrelation time. Both of those read low when the
+/// correlation time is more than a few percent of the window (blocking
+/// by 2-7 times for `S` and `theta`, checked against seeds: see
+/// `validation/seeds/README.md`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
     pub mean: f64,
-    /// `max(blocking, autocorrelation)`, the blocking error where the
-    /// autocorrelation time could not be measured.
+    /// [`ar1_error`]; NaN where the window is too short to measure it.
     pub stderr: f64,
     pub blocking: f64,
     pub autocorrelation: f64,
-    /// Integrated autocorrelation time in samples (NaN: longer than the
-    /// series allows to measure, so no error of it is to be trusted).
+    /// The integrated autocorrelation time in samples that `stderr`
+    /// implies (NaN: not measurable).
     pub tau: f64,
 }
 
 impl Estimate {
     pub fn of(x: &[f64]) -> Self {
         let (mean, blocking) = mean_and_error(x);
-        let (tau, autocorrelation) = autocorrelation_error(x);
-        let stderr = if autocorrelation.is_finite() {
-            blocking.max(autocorrelation)
-        } else {
-            blocking
-        };
+        let (_, autocorrelation) = autocorrelation_error(x);
+        let (tau, stderr) = ar1_error(x);
         Estimate {
             mean,
             stderr,
@@ -67,10 +65,93 @@ impl Estimate {
         }
     }
 
-    /// Whether the correlation time was measured (the error can be judged).
+    /// Whether the error could be measured within the window.
     pub fn judged(&self) -> bool {
-        self.tau.is_finite()
+        self.stderr.is_finite()
     }
+}
+
+/// Blocks of the coarse-grained series of [`ar1_error`]: at least this many.
+const AR1_MIN_BLOCKS: usize = 32;
+/// [`ar1_error`] coarse-grains until the blocks' lag-1 correlation is at
+/// most this.
+const AR1_MAX_RHO: f64 = 0.5;
+/// [`ar1_error`]: fewer independent samples than this in the window and the
+/// error is not measurable.
+pub const MIN_INDEPENDENT: f64 = 2.0;
+
+/// The standard error of the mean of a correlated series, and the
+/// integrated autocorrelation time (in samples) it implies; NaN for both
+/// when the series is too short to measure them.
+///
+/// The series is averaged in pairs (blocks of 1, 2, 4, ... samples) until
+/// the lag-1 correlation of the blocks, corrected for its small-sample bias
+/// (`(n r + 1) / (n - 3)`, Marriott & Pope 1954), is at most 1/2, keeping at
+/// least 32 blocks (a series of 16 to 63 values is not averaged); the blocks are then taken as an AR(1) series with that
+/// correlation `rho`, for which the variance of the mean of `n` blocks is
+/// exactly `sigma^2 g / n`, `g = 1 + 2 sum_{k<n} (1 - k/n) rho^k`, and the
+/// sample variance about the sample mean is low by `(n - g)/(n - 1)`:
+/// both are corrected. Not measurable when fewer than two independent
+/// samples (`n / g < 2`) remain. Unlike block averaging with many blocks or
+/// a windowed autocorrelation sum, this does not read low when the
+/// correlation time is a tenth of the window (tested against independent
+/// copies below and against seeds in `validation/seeds/`); it assumes the
+/// correlations beyond the blocks' decay geometrically, so a series that
+/// wanders on times longer than the window is not seen (compare seeds).
+pub fn ar1_error(x: &[f64]) -> (f64, f64) {
+    let n = x.len();
+    if n < 16 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut blocks = x.to_vec();
+    let mut rho = lag1(&blocks);
+    while rho > AR1_MAX_RHO && blocks.len() / 2 >= AR1_MIN_BLOCKS {
+        blocks = blocks
+            .chunks_exact(2)
+            .map(|c| 0.5 * (c[0] + c[1]))
+            .collect();
+        rho = lag1(&blocks);
+    }
+    let nb = blocks.len() as f64;
+    let m = mean(&blocks);
+    let s2 = blocks.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (nb - 1.0);
+    if !(s2 > 0.0) {
+        return (0.5, if s2 == 0.0 { 0.0 } else { f64::NAN });
+    }
+    let rho = rho.clamp(-0.5, 0.995);
+    let g = ar1_variance_factor(nb, rho);
+    if nb / g < MIN_INDEPENDENT {
+        return (f64::NAN, f64::NAN);
+    }
+    let sigma2 = s2 * (nb - 1.0) / (nb - g);
+    let per_block = n as f64 / nb;
+    (0.5 * g * per_block, (sigma2 * g / nb).sqrt())
+}
+
+/// Lag-1 autocorrelation of `x` about its mean, corrected for its bias in
+/// short series: `(n r + 1) / (n - 3)`.
+fn lag1(x: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let m = mean(x);
+    let (mut c0, mut c1) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let d = v - m;
+        c0 += d * d;
+        if k + 1 < x.len() {
+            c1 += d * (x[k + 1] - m);
+        }
+    }
+    if c0 <= 0.0 {
+        return 0.0;
+    }
+    (n * c1 / c0 + 1.0) / (n - 3.0)
+}
+
+/// `n Var(mean) / sigma^2` of `n` samples of an AR(1) series with lag-1
+/// correlation `rho`: `1 + 2 sum_{k=1}^{n-1} (1 - k/n) rho^k`.
+fn ar1_variance_factor(n: f64, rho: f64) -> f64 {
+    let q = 1.0 - rho;
+    1.0 + 2.0 * (rho / q - rho * (1.0 - rho.powf(n)) / (n * q * q))
 }
 
 /// The integrated autocorrelation time of `x` (in samples) and the
@@ -158,6 +239,59 @@ mod tests {
         assert!(autocorrelation_error(&ramp).1.is_nan());
     }
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_ar1_variance_factor_is_the_sum() {
+        for (n, rho) in [(50.0, 0.3f64), (200.0, 0.9), (32.0, -0.4)] {
+            let sum: f64 = (1..n as usize)
+                .map(|k| (1.0 - k as f64 / n) * rho.powi(k as i32))
+                .sum();
+            assert!((ar1_variance_factor(n, rho) - (1.0 + 2.0 * sum)).abs() < 1e-9);
+        }
+    }
+
+    /// Pairs of independent series of `n` values with integrated
+    /// correlation time `tau` (in samples, AR(1)): the mean over pairs of
+    /// `z^2 = (mean_1 - mean_2)^2 / (err_1^2 + err_2^2)`, and the fraction of
+    /// series whose error was not measurable.
+    fn calibration(estimator: fn(&[f64]) -> f64, a: f64, n: usize, pairs: usize) -> (f64, f64) {
+        let (mut z2, mut counted, mut missing) = (0.0, 0, 0);
+        for k in 0..pairs {
+            let x = ar1(a, n + 500, 1000 + 2 * k as u64);
+            let y = ar1(a, n + 500, 1001 + 2 * k as u64);
+            let (x, y) = (&x[500..], &y[500..]);
+            let (ex, ey) = (estimator(x), estimator(y));
+            if !(ex.is_finite() && ey.is_finite()) {
+                missing += 1;
+                continue;
+            }
+            z2 += (mean(x) - mean(y)).powi(2) / (ex * ex + ey * ey);
+            counted += 1;
+        }
+        (z2 / counted as f64, missing as f64 / pairs as f64)
+    }
+
+    /// Where the correlation time is a tenth of the series, block averaging
+    /// (16 blocks at least) claims errors far too small, as the campaign's
+    /// seeds showed for `S` and `theta`; the AR(1) error holds (mean `z^2`
+    /// near 1) or says it cannot be measured.
+    #[test]
+    fn the_ar1_error_holds_where_block_averaging_reads_low() {
+        // tau = (1 + a) / (2 (1 - a)) = 100 samples, 1500 samples.
+        let a = 199.0 / 201.0;
+        let (z2_blocking, _) = calibration(|x| mean_and_error(x).1, a, 1500, 200);
+        let (z2_ar1, missing) = calibration(|x| ar1_error(x).1, a, 1500, 200);
+        assert!(z2_blocking > 2.5, "blocking z^2 {z2_blocking}");
+        assert!((0.6..1.5).contains(&z2_ar1), "AR(1) z^2 {z2_ar1}");
+        assert!(missing < 0.5, "not measurable in {missing}");
+        // A short correlation time: both hold, and the AR(1) error is
+        // always measured.
+        let (z2_short, missing_short) = calibration(|x| ar1_error(x).1, 0.8, 1500, 200);
+        assert!((0.7..1.3).contains(&z2_short) && missing_short == 0.0);
+        // A series shorter than two correlation times: not measurable.
+        let ramp: Vec<f64> = (0..1000).map(|k| k as f64).collect();
+        assert!(ar1_error(&ramp).1.is_nan());
+    }
 
     /// AR(1) with coefficient a: the variance of the mean of n values is
     /// ~ sigma^2/n (1+a)/(1-a) with sigma^2 = 1/(1-a^2) for unit noise.

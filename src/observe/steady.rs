@@ -7,13 +7,35 @@
 //! over `d <= n/2` removes the start-up bias at the least cost in
 //! variance. To be insensitive to noise, the series is first averaged in
 //! batches of [`BATCH`] rows (MSER-5). The run's transient ends at the
-//! latest truncation of the series of [`STEADY_COLUMNS`].
+//! latest truncation of the series of [`STEADY_COLUMNS`], or for rods
+//! later, once the alignment ([`SLOW_COLUMNS`]) no longer trends.
 
 /// Rows per batch.
 pub const BATCH: usize = 5;
 
-/// Time-series columns whose transients are detected.
-pub const STEADY_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z", "S"];
+/// Time-series columns whose transients MSER detects.
+pub const STEADY_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z"];
+
+/// The alignment of rods (not judged for spheres): the slowest columns to
+/// settle (rods align over several strain units, about 9 at `alpha = 3`,
+/// `mu_p = 0.1`, `I = 0.01`, after `mu`, `phi` and `z` look steady), and
+/// noisy on long times, where MSER is easily fooled (it often cuts a slow
+/// excursion at its limit). Their transient ends instead at the first cut
+/// after which they no longer trend (`observe::summary::settled_from`).
+pub const SLOW_COLUMNS: &[&str] = &["S", "theta"];
+
+/// Columns that describe the orientation of the axes: a sphere's axis is
+/// an arbitrary body direction, so for spheres they are noise, and neither
+/// their transient nor their drift is judged.
+pub const ORIENTATION_COLUMNS: &[&str] = &["S", "theta", "theta_arg", "var_2theta", "var_2phi"];
+
+/// The columns of `list` that mean something for grains of aspect ratio
+/// `alpha` (for spheres, `list` without [`ORIENTATION_COLUMNS`]).
+pub fn judged(list: &'static [&'static str], alpha: f64) -> impl Iterator<Item = &'static str> {
+    list.iter()
+        .copied()
+        .filter(move |c| alpha > 1.0 || !ORIENTATION_COLUMNS.contains(c))
+}
 
 /// Index of the first row of the steady part of `x` (MSER-5).
 pub fn mser_truncation(x: &[f64]) -> usize {

@@ -10,9 +10,9 @@
 //! of independent samples they imply.
 
 use super::blocking::{mean_and_error, Estimate};
-use super::steady::{mser_truncation, BATCH, STEADY_COLUMNS};
+use super::steady::{judged, mser_truncation, BATCH, SLOW_COLUMNS, STEADY_COLUMNS};
 use super::summary_json::{
-    ColumnSummary, DriftRecord, MuPrecision, PowerBalance, SteadyWindow, Stopped, Summary,
+    ColumnSummary, DriftRecord, PowerBalance, PrecisionRecord, SteadyWindow, Stopped, Summary,
 };
 use super::timeseries::{col, column, Row, CLOCK_COLUMNS, COLUMNS};
 use crate::config::{Config, Transient};
@@ -51,8 +51,8 @@ pub fn steady_window(rows: &[Row], config: &Config) -> Window {
             )
         }
         Transient::Auto => {
-            let d = STEADY_COLUMNS
-                .iter()
+            let alpha = config.particles.aspect_ratio;
+            let d = judged(STEADY_COLUMNS, alpha)
                 .map(|name| {
                     let k = column(name);
                     let x: Vec<f64> = rows.iter().map(|r| r[k]).collect();
@@ -67,7 +67,17 @@ pub fn steady_window(rows: &[Row], config: &Config) -> Window {
             // The largest cut mser_truncation can make.
             let limit = (rows.len() / BATCH) / 2 * BATCH;
             at_limit = rows.len() >= 4 * BATCH && d >= limit;
-            (d, "MSER-5")
+            if alpha > 1.0 && !at_limit {
+                match settled_from(rows, d, limit) {
+                    Some(s) => (s.max(d), "MSER-5, then the alignment settled"),
+                    None => {
+                        at_limit = true;
+                        (limit, "MSER-5; the alignment did not settle")
+                    }
+                }
+            } else {
+                (d, "MSER-5")
+            }
         }
     };
     // The strain at the start of the first kept interval.
@@ -101,7 +111,7 @@ pub fn kept<'a>(rows: &'a [Row], window: &Window) -> &'a [Row] {
 /// The statistics of every column over the window's rows, the power
 /// balance and the window with its `drifts` ([`drift`]): a [`Summary`]
 /// whose run record the runner fills in.
-pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Summary {
+pub fn averages(rows: &[Row], window: &Window, check: &DriftCheck) -> Summary {
     let kept = kept(rows, window);
     let mut out = Summary::default();
     for (k, name) in COLUMNS.iter().enumerate() {
@@ -118,8 +128,10 @@ pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Summary {
         };
         let n_eff = if err > 0.0 {
             var / (err * err)
-        } else {
+        } else if err == 0.0 {
             x.len() as f64
+        } else {
+            f64::NAN
         };
         out.columns.insert(
             name.to_string(),
@@ -140,7 +152,9 @@ pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Summary {
         rows: kept.len(),
         method: window.method.to_string(),
         cut_at_half_the_run: window.at_limit,
-        drift: drifts
+        drift_not_judged: check.not_judged.iter().map(|c| c.to_string()).collect(),
+        drift: check
+            .drifts
             .iter()
             .map(|d| DriftRecord {
                 column: d.column.to_string(),
@@ -155,7 +169,8 @@ pub fn averages(rows: &[Row], window: &Window, drifts: &[Drift]) -> Summary {
     out
 }
 
-/// Columns checked for a drift within the steady window.
+/// Columns checked for a drift within the steady window (for spheres
+/// without the orientation's).
 pub const DRIFT_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z", "S", "theta"];
 
 /// Two halves further apart than this many combined standard errors count
@@ -173,50 +188,144 @@ pub struct Drift {
     pub sigmas: f64,
 }
 
-/// The columns of [`DRIFT_COLUMNS`] whose means over the two halves of
-/// `kept` differ by more than [`DRIFT_SIGMAS`] combined block-averaging
-/// errors: the series wanders on times comparable to the window, so its
-/// error bar (which assumes it does not) is too small. Windows of fewer
-/// than 40 rows are not judged.
-pub fn drift(kept: &[Row]) -> Vec<Drift> {
-    if kept.len() < 40 {
-        return Vec::new();
+/// Rods: the first row, from `from` on and at most `limit`, in steps of
+/// 5 batches, after which none of [`SLOW_COLUMNS`] trends: each is judged
+/// (its fluctuations' correlation time measured) and does not drift
+/// ([`drift`]). `None`: they still trend, or cannot be judged, wherever
+/// the window starts before `limit`.
+pub fn settled_from(rows: &[Row], from: usize, limit: usize) -> Option<usize> {
+    let step = 5 * BATCH;
+    let mut cut = from;
+    while cut <= limit {
+        let rest = &rows[cut..];
+        if rest.len() >= 40
+            && SLOW_COLUMNS
+                .iter()
+                .all(|c| column_drift(rest, c) == Ok(None))
+        {
+            return Some(cut);
+        }
+        cut += step;
     }
-    let half = kept.len() / 2;
-    DRIFT_COLUMNS
-        .iter()
-        .filter_map(|&name| {
-            let k = column(name);
-            let part = |rows: &[Row]| {
-                let x: Vec<f64> = rows
-                    .iter()
-                    .map(|r| r[k])
-                    .filter(|v| v.is_finite())
-                    .collect();
-                mean_and_error(&x)
-            };
-            let (first, second) = (part(&kept[..half]), part(&kept[half..]));
-            let sigmas = (first.0 - second.0).abs() / (first.1.powi(2) + second.1.powi(2)).sqrt();
-            (sigmas > DRIFT_SIGMAS).then_some(Drift {
-                column: name,
-                first,
-                second,
-                sigmas,
-            })
-        })
+    None
+}
+
+/// The drift check of a window: the columns that drift, and those whose
+/// drift cannot be judged because their error is not measurable there.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DriftCheck {
+    pub drifts: Vec<Drift>,
+    pub not_judged: Vec<&'static str>,
+}
+
+/// The columns of [`DRIFT_COLUMNS`] (for spheres without the orientation's)
+/// whose means over the two halves of `kept` differ by more than
+/// [`DRIFT_SIGMAS`] combined standard errors: the series still relaxes or
+/// wanders on times comparable to the window, so its error bar (which
+/// assumes it does not) is too small. The fluctuations are measured about
+/// the straight line that fits the window best, so that a trend is judged
+/// against the noise around it, not taken for a long correlation time:
+/// their correlation time on the whole window ([`Estimate`]; a half alone
+/// is too short to measure it) and each half's own variance about the line
+/// make each half's error. A column whose fluctuations' correlation time
+/// the window cannot measure is not judged; windows of fewer than 40 rows
+/// are not judged at all.
+pub fn drift(kept: &[Row], alpha: f64) -> DriftCheck {
+    let mut out = DriftCheck::default();
+    if kept.len() < 40 {
+        return out;
+    }
+    for name in judged(DRIFT_COLUMNS, alpha) {
+        match column_drift(kept, name) {
+            Ok(Some(d)) => out.drifts.push(d),
+            Ok(None) => {}
+            Err(NotJudged) => out.not_judged.push(name),
+        }
+    }
+    out
+}
+
+/// A column whose drift a window cannot judge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotJudged;
+
+/// [`drift`] of one column of `kept` (at least 40 rows).
+fn column_drift(kept: &[Row], name: &'static str) -> Result<Option<Drift>, NotJudged> {
+    let k = column(name);
+    let x: Vec<f64> = kept.iter().map(|r| r[k]).collect();
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(NotJudged);
+    }
+    let noise = about_the_line(&x);
+    let tau = Estimate::of(&noise).tau;
+    if !tau.is_finite() {
+        return Err(NotJudged);
+    }
+    let half = x.len() / 2;
+    let part = |values: &[f64], noise: &[f64]| {
+        let m = values.iter().sum::<f64>() / values.len() as f64;
+        (m, mean_with_tau(noise, tau).1)
+    };
+    let (first, second) = (
+        part(&x[..half], &noise[..half]),
+        part(&x[half..], &noise[half..]),
+    );
+    let sigmas = (first.0 - second.0).abs() / (first.1.powi(2) + second.1.powi(2)).sqrt();
+    Ok((sigmas > DRIFT_SIGMAS).then_some(Drift {
+        column: name,
+        first,
+        second,
+        sigmas,
+    }))
+}
+
+/// `x` less the straight line that fits it best (least squares against
+/// the index).
+fn about_the_line(x: &[f64]) -> Vec<f64> {
+    let n = x.len() as f64;
+    let tm = (n - 1.0) / 2.0;
+    let xm = x.iter().sum::<f64>() / n;
+    let (mut sxt, mut stt) = (0.0, 0.0);
+    for (k, v) in x.iter().enumerate() {
+        let t = k as f64 - tm;
+        sxt += t * (v - xm);
+        stt += t * t;
+    }
+    let slope = if stt > 0.0 { sxt / stt } else { 0.0 };
+    x.iter()
+        .enumerate()
+        .map(|(k, v)| v - xm - slope * (k as f64 - tm))
         .collect()
 }
 
-/// How well a run's rows pin down the steady mean of mu (the test of
-/// `run.target_stderr`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Mean and standard error of `x` for an integrated correlation time of
+/// `tau` samples, `sqrt(2 tau sigma^2 / n)`, the variance corrected for
+/// the sample mean (`(n - 1) / (n - 2 tau)`).
+fn mean_with_tau(x: &[f64], tau: f64) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let s2 = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
+    let g = (2.0 * tau).max(1.0);
+    if n <= g {
+        return (m, f64::NAN);
+    }
+    (m, (s2 * (n - 1.0) / (n - g) * g / n).sqrt())
+}
+
+/// How well a run's rows pin down the steady mean of the quantity of
+/// `run.target_stderr` (`run.target_quantity`, mu by default).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Precision {
-    /// Standard error of mu over the steady window ([`Estimate`]).
-    pub mu_stderr: f64,
-    /// The correlation time of mu was measured within the window.
-    pub mu_error_judged: bool,
-    /// mu drifts between the halves of the window ([`drift`]).
-    pub mu_drifts: bool,
+    pub quantity: &'static str,
+    /// Its standard error over the steady window ([`Estimate`]; NaN where
+    /// not measurable).
+    pub stderr: f64,
+    /// It drifts between the halves of the window ([`drift`]).
+    pub drifts: bool,
+    /// Rods: the slow columns ([`SLOW_COLUMNS`]) that drift, or whose
+    /// drift cannot be judged yet: the grains are still aligning, or the
+    /// window is too short to tell.
+    pub unsettled: Vec<&'static str>,
     /// The transient detection cut at its limit (the steady state may not
     /// have begun).
     pub at_limit: bool,
@@ -226,23 +335,31 @@ impl Precision {
     pub fn of(rows: &[Row], config: &Config) -> Self {
         let window = steady_window(rows, config);
         let kept = kept(rows, &window);
-        let e = Estimate::of(&finite_column(kept, col::mu));
+        let quantity = super::timeseries::measured(&config.run.target_quantity).unwrap_or("mu");
+        let e = Estimate::of(&finite_column(kept, column(quantity)));
+        let alpha = config.particles.aspect_ratio;
+        let check = drift(kept, alpha);
+        let unsettled = judged(SLOW_COLUMNS, alpha)
+            .filter(|c| check.not_judged.contains(c) || check.drifts.iter().any(|d| d.column == *c))
+            .collect();
         Precision {
-            mu_stderr: e.stderr,
-            mu_error_judged: e.judged(),
-            mu_drifts: drift(kept).iter().any(|d| d.column == "mu"),
+            quantity,
+            stderr: e.stderr,
+            drifts: check.drifts.iter().any(|d| d.column == quantity)
+                || check.not_judged.contains(&quantity),
+            unsettled,
             at_limit: window.at_limit,
         }
     }
 
-    /// Whether the error bar of mu is at most `target` and to be believed:
-    /// its correlation time was measured, mu does not drift and the steady
-    /// window is not cut at its limit.
+    /// Whether the error bar is at most `target` and to be believed: it
+    /// was measurable, the quantity does not drift, the alignment has
+    /// settled (rods) and the steady window is not cut at its limit.
     pub fn meets(&self, target: f64) -> bool {
-        self.mu_stderr.is_finite()
-            && self.mu_stderr <= target
-            && self.mu_error_judged
-            && !self.mu_drifts
+        self.stderr.is_finite()
+            && self.stderr <= target
+            && !self.drifts
+            && self.unsettled.is_empty()
             && !self.at_limit
     }
 }
@@ -258,11 +375,13 @@ pub fn stop_reason(rows: &[Row], config: &Config) -> Stopped {
         };
     }
     let p = Precision::of(rows, config);
-    let record = MuPrecision {
+    let record = PrecisionRecord {
+        quantity: p.quantity.to_string(),
         target_stderr: target,
-        mu_stderr: p.mu_stderr.into(),
-        mu_drifts: p.mu_drifts,
-        mu_error_judged: p.mu_error_judged,
+        stderr: p.stderr.into(),
+        drifts: p.drifts,
+        error_judged: p.stderr.is_finite(),
+        unsettled: p.unsettled.iter().map(|c| c.to_string()).collect(),
         window_cut_at_limit: p.at_limit,
         min_strain: config.run.strain,
         max_strain: config.run.max_strain,
@@ -311,6 +430,69 @@ pub fn power_balance(kept: &[Row]) -> PowerBalance {
     }
 }
 
+/// The steady-state statistics of a finished run directory recomputed
+/// from its `timeseries.csv` and `config.toml` with this version's
+/// estimators (window, errors, drift, power balance), keeping the old
+/// `summary.json`'s run record, distributions and order verdict: for runs
+/// made before an estimator changed (`rodflow summary DIR`). Columns the
+/// file lacks (written by an older version) are NaN.
+pub fn restate(dir: &std::path::Path) -> Result<Summary, crate::error::DataError> {
+    use crate::error::DataError;
+    let missing = |message: &str| DataError::Missing {
+        dir: dir.to_path_buf(),
+        message: message.to_string(),
+    };
+    let path = dir.join("timeseries.csv");
+    let mut reader = csv::Reader::from_path(&path).map_err(DataError::read(&path))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(DataError::read(&path))?
+        .iter()
+        .map(String::from)
+        .collect();
+    let at: Vec<Option<usize>> = COLUMNS
+        .iter()
+        .map(|c| header.iter().position(|h| h == c))
+        .collect();
+    let mut rows: Vec<Row> = Vec::new();
+    for (k, rec) in reader.records().enumerate() {
+        let rec = rec.map_err(DataError::read(&path))?;
+        let row: Row = at
+            .iter()
+            .map(|a| {
+                a.and_then(|i| rec.get(i))
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(f64::NAN)
+            })
+            .collect();
+        if !row[col::strain].is_finite() {
+            return Err(DataError::Value {
+                path: path.clone(),
+                row: k + 2,
+                message: "no strain".into(),
+            });
+        }
+        rows.push(row);
+    }
+    if rows.is_empty() {
+        return Err(missing("timeseries.csv has no rows"));
+    }
+    let config = std::fs::read_to_string(dir.join("config.toml"))
+        .ok()
+        .and_then(|t| Config::from_toml(&t).ok())
+        .ok_or_else(|| missing("no readable config.toml"))?;
+    let window = steady_window(&rows, &config);
+    let check = drift(kept(&rows, &window), config.particles.aspect_ratio);
+    let mut out = averages(&rows, &window, &check);
+    if let Some(old) = Summary::read(dir) {
+        out.run = old.run;
+        out.distributions = old.distributions;
+        out.ordered = old.ordered;
+        out.particle_steps_per_second = old.particle_steps_per_second;
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -329,12 +511,58 @@ mod tests {
 
     #[test]
     fn a_trend_across_the_window_is_a_drift_and_noise_is_not() {
-        assert!(drift(&rows(400, |_| 0.5)).is_empty());
-        let d = drift(&rows(400, |k| 0.5 + 1e-4 * k as f64));
+        assert!(drift(&rows(400, |_| 0.5), 2.0).drifts.is_empty());
+        let d = drift(&rows(400, |k| 0.5 + 1e-4 * k as f64), 2.0).drifts;
         assert_eq!(d.len(), 1, "{d:?}");
         assert_eq!(d[0].column, "mu");
         assert!(d[0].second.0 > d[0].first.0 && d[0].sigmas > DRIFT_SIGMAS);
         // Too short a window is not judged.
-        assert!(drift(&rows(30, |k| k as f64)).is_empty());
+        assert!(drift(&rows(30, |k| k as f64), 2.0).drifts.is_empty());
+    }
+
+    /// Rows whose `theta` and `S` fall across the window (rods still
+    /// aligning) and whose other columns are noise.
+    fn aligning(n: usize) -> Vec<Row> {
+        (0..n)
+            .map(|k| {
+                let mut r: Row = vec![1.0; COLUMNS.len()];
+                let jitter = ((k * 7919) % 101) as f64 / 101.0 - 0.5;
+                for c in [col::mu, col::p_yy, col::phi, col::z] {
+                    r[c] = 0.5 + 0.01 * jitter;
+                }
+                r[col::theta] = 20.0 - 0.01 * k as f64 + 0.3 * jitter;
+                r[col::S] = 0.5 + 1e-4 * k as f64 + 0.003 * jitter;
+                r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_alignment_is_judged_for_rods_only() {
+        let rows = aligning(600);
+        let rods = drift(&rows, 2.0);
+        let mut columns: Vec<_> = rods.drifts.iter().map(|d| d.column).collect();
+        columns.sort();
+        assert_eq!(columns, ["S", "theta"]);
+        assert!(drift(&rows, 1.0).drifts.is_empty());
+        // Its transient is seen too: the window of rods starts later.
+        let mut config = Config::default();
+        let rods = steady_window(&rows, &config);
+        config.particles.aspect_ratio = 1.0;
+        let spheres = steady_window(&rows, &config);
+        assert!(rods.first_row > spheres.first_row, "{rods:?} {spheres:?}");
+    }
+
+    #[test]
+    fn a_run_does_not_stop_on_its_error_bar_while_the_rods_align() {
+        let rows = aligning(600);
+        let mut config = Config::default();
+        config.run.target_stderr = 0.01;
+        let p = Precision::of(&rows, &config);
+        assert!(p.stderr < 0.01, "{p:?}");
+        assert!(!p.unsettled.is_empty() && !p.meets(0.01), "{p:?}");
+        config.particles.aspect_ratio = 1.0;
+        let p = Precision::of(&rows, &config);
+        assert!(p.unsettled.is_empty() && p.meets(0.01), "{p:?}");
     }
 }

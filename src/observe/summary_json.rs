@@ -61,14 +61,18 @@ impl<'de> Deserialize<'de> for Num {
 #[serde(default)]
 pub struct ColumnSummary {
     pub mean: Num,
-    /// The larger of `stderr_blocking` and `stderr_autocorrelation`.
+    /// The stated error (`observe::blocking::ar1_error`); null where the
+    /// window is too short to measure it.
     pub stderr: Num,
     /// Effective number of independent rows, `var / stderr^2`.
     pub n_eff: Num,
+    /// For comparison: block averaging (at least 16 blocks) and Sokal's
+    /// windowed autocorrelation time, both low when the correlation time
+    /// is a good part of the window.
     pub stderr_blocking: Num,
     pub stderr_autocorrelation: Num,
-    /// Integrated autocorrelation time in rows (null when too long for the
-    /// window to measure).
+    /// Integrated autocorrelation time in rows that `stderr` implies (null
+    /// when not measurable).
     pub tau_rows: Num,
 }
 
@@ -93,6 +97,9 @@ pub struct SteadyWindow {
     pub method: String,
     pub cut_at_half_the_run: bool,
     pub drift: Vec<DriftRecord>,
+    /// Columns whose drift the window cannot judge: their correlation time
+    /// is not measurable there (their error bars are null too).
+    pub drift_not_judged: Vec<String>,
 }
 
 /// `sigma_xy gamma_dot V` against where its energy goes, over the window
@@ -122,19 +129,28 @@ pub enum Stopped {
     /// It ran to `run.strain`.
     Strain { strain: f64 },
     /// mu's error bar reached `run.target_stderr`.
-    TargetStderr(MuPrecision),
+    TargetStderr(PrecisionRecord),
     /// It did not, by `run.max_strain`.
-    MaxStrain(MuPrecision),
+    MaxStrain(PrecisionRecord),
 }
 
-/// The state of mu's error bar when a run with `run.target_stderr` stopped.
+/// The state of the target quantity's error bar when a run with
+/// `run.target_stderr` stopped (the names of the first versions, which
+/// targeted mu only, are read too).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
-pub struct MuPrecision {
+pub struct PrecisionRecord {
+    /// `run.target_quantity`.
+    pub quantity: String,
     pub target_stderr: f64,
-    pub mu_stderr: Num,
-    pub mu_drifts: bool,
-    pub mu_error_judged: bool,
+    #[serde(alias = "mu_stderr")]
+    pub stderr: Num,
+    #[serde(alias = "mu_drifts")]
+    pub drifts: bool,
+    #[serde(alias = "mu_error_judged")]
+    pub error_judged: bool,
+    /// Rods: `S`, `theta` where they still drift or cannot be judged.
+    pub unsettled: Vec<String>,
     pub window_cut_at_limit: bool,
     pub min_strain: f64,
     pub max_strain: f64,

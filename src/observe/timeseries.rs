@@ -131,6 +131,15 @@ columns!(
 /// Columns that describe where a row is, not what was measured.
 pub const CLOCK_COLUMNS: &[&str] = &["step", "time", "strain"];
 
+/// The measured column (not a clock column) of this name, as the
+/// program's own string.
+pub fn measured(name: &str) -> Option<&'static str> {
+    COLUMNS
+        .iter()
+        .copied()
+        .find(|c| *c == name && !CLOCK_COLUMNS.contains(c))
+}
+
 /// Index of a column.
 pub fn column(name: &str) -> usize {
     COLUMNS

@@ -42,9 +42,12 @@ pub fn summarise(
     let sim = &state.sim;
     let window = summary::steady_window(&state.rows, config);
     let averaged_from = window.from_strain;
-    let drifts = summary::drift(summary::kept(&state.rows, &window));
-    let mut summary = summary::averages(&state.rows, &window, &drifts);
-    for d in &drifts {
+    let check = summary::drift(
+        summary::kept(&state.rows, &window),
+        config.particles.aspect_ratio,
+    );
+    let mut summary = summary::averages(&state.rows, &window, &check);
+    for d in &check.drifts {
         monitor.message(
             Level::Drift,
             &format!(

@@ -97,12 +97,28 @@ fn a_short_sheared_run_writes_every_observable() {
     .unwrap();
     let outcome = run(&cfg, &out, &mut Silent).unwrap();
     let s = &serde_json::to_value(&outcome.summary).unwrap();
+    // Every column has a mean; an error where the window can measure it
+    // (the stress ratios always here), else null
+    // with its correlation time and n_eff null too: not a small number.
+    let always = ["mu", "N1_over_p", "N2_over_p"];
     for name in rodflow::observe::COLUMNS.iter().skip(3) {
         let v = &s[*name];
         assert!(v["mean"].is_number(), "{name}: {v}");
-        if *name != "I" {
-            assert!(v["stderr"].as_f64().unwrap() > 0.0, "{name}: {v}");
-            assert!(v["n_eff"].as_f64().unwrap() >= 1.0, "{name}: {v}");
+        if *name == "I" {
+            continue;
+        }
+        match v["stderr"].as_f64() {
+            Some(e) => {
+                assert!(e > 0.0, "{name}: {v}");
+                assert!(v["n_eff"].as_f64().unwrap() >= 1.0, "{name}: {v}");
+            }
+            None => {
+                assert!(!always.contains(name), "{name}: {v}");
+                assert!(
+                    v["tau_rows"].is_null() && v["n_eff"].is_null(),
+                    "{name}: {v}"
+                );
+            }
         }
     }
     let get = |k: &str| s[k]["mean"].as_f64().unwrap();
@@ -136,9 +152,16 @@ fn a_short_sheared_run_writes_every_observable() {
     );
     assert!(get("z_no_rattlers") >= get("z"));
     let w = &s["steady_window"];
-    // MSER never drops more than half; orientation and phi need a few strain units.
+    // The window never starts after half the run; in 4 strain units 300
+    // rods have not shown that their alignment settled (its correlation
+    // time is not measurable in so short a run), and the summary says so.
     let from = w["from_strain"].as_f64().unwrap();
-    assert!(from > 0.0 && from <= 2.05 && w["method"] == "MSER-5", "{w}");
+    assert!(from > 0.0 && from <= 2.05, "{w}");
+    let method = w["method"].as_str().unwrap();
+    assert!(method.starts_with("MSER-5"), "{w}");
+    if w["cut_at_half_the_run"] == true {
+        assert!(method.contains("the alignment did not settle"), "{w}");
+    }
 
     // Every distribution file exists, and its pdfs integrate to about 1.
     let read = |f: &str| -> Vec<Vec<f64>> {

@@ -84,7 +84,8 @@ fn a_run_goes_on_until_its_error_bar_is_small_enough_and_says_why_it_stopped() {
     assert!((blocks - blocks.round()).abs() < 0.01, "{strain}");
     let err = s["mu"]["stderr"].as_f64().unwrap();
     assert!(err <= goal, "{err} > {goal}");
-    assert_eq!(stopped["mu_stderr"].as_f64(), Some(err));
+    assert_eq!(stopped["stderr"].as_f64(), Some(err));
+    assert_eq!(stopped["quantity"], "mu");
     // The rows up to run.strain are those of the plain run.
     let (a, b) = (
         read(&plain, "timeseries.csv"),

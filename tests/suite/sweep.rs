@@ -241,7 +241,9 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
         20,
         "{fixed}"
     );
-    // 3 points, 2 parameters: one degree of freedom and a p-value in (0, 1].
+    // 3 points, 2 parameters: one degree of freedom and a p-value in (0, 1]
+    // (NaN for a fit made unweighted because its points' errors could not
+    // be measured in such short runs, which says so).
     let head: Vec<&str> = fixed.lines().next().unwrap().split(',').collect();
     let (dof, pv) = (
         head.iter().position(|h| *h == "dof").unwrap(),
@@ -251,7 +253,11 @@ fn interrupted_sweep_ends_like_an_uninterrupted_one_and_plots() {
         let f: Vec<&str> = line.split(',').collect();
         assert_eq!(f[dof], "1", "{line}");
         let p: f64 = f[pv].parse().unwrap();
-        assert!(p > 0.0 && p <= 1.0, "{line}");
+        if line.contains("unweighted") {
+            assert!(p.is_nan(), "{line}");
+        } else {
+            assert!(p > 0.0 && p <= 1.0, "{line}");
+        }
     }
 
     // Figures: every one has data here (beta fixed: limits determined).
