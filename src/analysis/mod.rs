@@ -154,7 +154,7 @@ pub fn fit_table(table: &RunsTable, options: &FitOptions) -> Vec<GroupFit> {
                     (m.mean.is_finite()
                         && x >= options.i_min * (1.0 - 1e-9)
                         && x <= options.i_max * (1.0 + 1e-9)
-                        && !(m.err <= 0.0))
+                        && (m.err.is_nan() || m.err > 0.0))
                         .then_some(Point {
                             x,
                             y: m.mean,

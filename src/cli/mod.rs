@@ -33,6 +33,7 @@ pub enum CheckGroup {
     Lammps,
     Literature,
     Paper,
+    Seeds,
 }
 
 impl CheckGroup {
@@ -42,6 +43,7 @@ impl CheckGroup {
             CheckGroup::Lammps => crate::validate::LAMMPS,
             CheckGroup::Literature => crate::validate::LITERATURE,
             CheckGroup::Paper => crate::validate::PAPER,
+            CheckGroup::Seeds => crate::validate::seeds::SEEDS,
         }
     }
 }
@@ -162,6 +164,11 @@ pub enum Command {
         /// validation/paper/grid when it is there).
         #[arg(long)]
         sweep: Option<PathBuf>,
+        /// The sweep directory of the seed checks: its runs that differ
+        /// only in run.seed test the error bars (default
+        /// validation/seeds/sweep when it is there).
+        #[arg(long)]
+        seeds: Option<PathBuf>,
         /// Concurrent runs (default: all cores).
         #[arg(long, default_value_t = 0)]
         jobs: usize,
@@ -169,7 +176,7 @@ pub enum Command {
         /// failed check is reported either way). `lammps` alone asks that
         /// the code agree with LAMMPS, leaving disagreements with the
         /// published findings to be read in the report.
-        #[arg(long, value_delimiter = ',', default_value = "lammps,literature,paper")]
+        #[arg(long, value_delimiter = ',', default_value = "lammps,literature,paper,seeds")]
         fail_on: Vec<CheckGroup>,
     },
     /// Recompute a finished run's steady-state statistics from its
@@ -387,6 +394,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             quick,
             out,
             sweep,
+            seeds,
             jobs,
             fail_on,
         } => {
@@ -402,6 +410,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                 jobs,
                 out: out.clone(),
                 sweep,
+                seeds,
             };
             let say = |s: &str| eprintln!("{s}");
             let checks = crate::validate::run(&options, &say).map_err(|e| miette!("{e}"))?;

@@ -25,12 +25,18 @@ pub const FULL: &str = include_str!("../../validation/lammps/reference.csv");
 pub const QUICK: &str = include_str!("../../validation/lammps/reference-quick.csv");
 
 /// The quantities compared, with their relative tolerance beyond the
-/// 3 standard errors.
+/// 3 standard errors. The normal stress differences are over the imposed
+/// `p_y`, row by row (`(sigma_xx - sigma_yy) / p_y`,
+/// `(sigma_yy - sigma_zz) / p_y`): means of linear quantities, which
+/// rodflow's interval averages and LAMMPS's instantaneous thermo values
+/// estimate alike; they are judged on their errors alone.
 pub const QUANTITIES: &[(&str, f64)] = &[
     ("mu", 0.02),
     ("p_yy_over_p", 0.01),
     ("phi", 0.003),
     ("z", 0.02),
+    ("N1_over_p_y", 0.0),
+    ("N2_over_p_y", 0.0),
 ];
 
 /// One run of the cross-check.
@@ -118,11 +124,14 @@ pub fn estimates(rows: &[Vec<f64>], case: &Case, pressure: f64) -> Estimates {
         mean_and_error(&x)
     };
     let (mu, p, phi, z) = (col::mu, col::p_yy, col::phi, col::z);
+    let (xx, yy, zz) = (col::sigma_xx, col::sigma_yy, col::sigma_zz);
     BTreeMap::from([
         ("mu".to_string(), series(&|r| r[mu])),
         ("p_yy_over_p".to_string(), series(&|r| r[p] / pressure)),
         ("phi".to_string(), series(&|r| r[phi])),
         ("z".to_string(), series(&|r| r[z])),
+        ("N1_over_p_y".to_string(), series(&|r| (r[xx] - r[yy]) / pressure)),
+        ("N2_over_p_y".to_string(), series(&|r| (r[yy] - r[zz]) / pressure)),
     ])
 }
 

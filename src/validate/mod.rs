@@ -12,6 +12,9 @@
 //!   the committed campaign). Checks whose runs are not in the sweep yet
 //!   are listed as "no data", not passed.
 //!
+//! - [`seeds`]: the error bars against the scatter of runs that differ
+//!   only in their seed (by default the committed `validation/seeds/sweep`).
+//!
 //! A check passes when rodflow and the reference differ by at most
 //! `max(3 combined standard errors, the stated tolerance)`; a range
 //! reference passes when the value is inside it or within 2 standard
@@ -20,6 +23,7 @@
 pub mod lammps;
 pub mod published;
 pub mod report;
+pub mod seeds;
 
 use crate::error::{DataError, RunError};
 use std::path::PathBuf;
@@ -203,7 +207,11 @@ impl Check {
                 } else {
                     0.0
                 };
-                d / self.error
+                if d == 0.0 {
+                    0.0
+                } else {
+                    d / self.error
+                }
             }
             Reference::Claim => f64::NAN,
         }
@@ -250,6 +258,9 @@ pub struct Options {
     pub out: PathBuf,
     /// The sweep directory of the published checks.
     pub sweep: Option<PathBuf>,
+    /// The sweep directory of the seed checks (default
+    /// [`seeds::DEFAULT_DIR`]).
+    pub seeds: Option<PathBuf>,
 }
 
 /// The sweep checked when none is named: the committed campaign, found
@@ -283,6 +294,7 @@ pub fn run(options: &Options, say: &(dyn Fn(&str) + Sync)) -> Result<Vec<Check>,
     };
     checks.extend(published::literature(fits.as_ref()));
     checks.extend(published::paper(fits.as_ref()));
+    checks.extend(seeds::run(options.seeds.as_deref())?);
     Ok(checks)
 }
 
