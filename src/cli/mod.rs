@@ -319,19 +319,8 @@ fn summary_table(s: &crate::observe::summary_json::Summary) -> String {
             ""
         }
     );
-    for q in [
-        "mu",
-        "p_yy",
-        "phi",
-        "z",
-        "N1_over_p",
-        "N2_over_p",
-        "S",
-        "theta",
-        "var_2theta",
-        "var_2phi",
-        "v2",
-    ] {
+    // The quantities whose error bars the seed check tests.
+    for &q in crate::validate::seeds::QUANTITIES {
         let c = s.column(q);
         let err = c.stderr.get();
         out.push_str(&format!(
