@@ -176,7 +176,11 @@ pub enum Command {
         /// failed check is reported either way). `lammps` alone asks that
         /// the code agree with LAMMPS, leaving disagreements with the
         /// published findings to be read in the report.
-        #[arg(long, value_delimiter = ',', default_value = "lammps,literature,paper,seeds")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "lammps,literature,paper,seeds"
+        )]
         fail_on: Vec<CheckGroup>,
     },
     /// Recompute a finished run's steady-state statistics from its

@@ -9,7 +9,7 @@
 //! (`observe::blocking::Estimate`); `n_eff = var / stderr^2` is the number
 //! of independent samples they imply.
 
-use super::blocking::{mean_and_error, Estimate};
+use super::blocking::{ar1_error, mean_and_error, Estimate};
 use super::steady::{judged, mser_truncation, BATCH, SLOW_COLUMNS, STEADY_COLUMNS};
 use super::summary_json::{
     ColumnSummary, DriftRecord, PowerBalance, PrecisionRecord, SteadyWindow, Stopped, Summary,
@@ -52,7 +52,8 @@ pub fn steady_window(rows: &[Row], config: &Config) -> Window {
         }
         Transient::Auto => {
             let alpha = config.particles.aspect_ratio;
-            let d = judged(STEADY_COLUMNS, alpha)
+            let d = STEADY_COLUMNS
+                .iter()
                 .map(|name| {
                     let k = column(name);
                     let x: Vec<f64> = rows.iter().map(|r| r[k]).collect();
@@ -225,7 +226,7 @@ pub struct DriftCheck {
 /// assumes it does not) is too small. The fluctuations are measured about
 /// the straight line that fits the window best, so that a trend is judged
 /// against the noise around it, not taken for a long correlation time:
-/// their correlation time on the whole window ([`Estimate`]; a half alone
+/// their correlation time on the whole window ([`ar1_error`]; a half alone
 /// is too short to measure it) and each half's own variance about the line
 /// make each half's error. A column whose fluctuations' correlation time
 /// the window cannot measure is not judged; windows of fewer than 40 rows
@@ -257,7 +258,7 @@ fn column_drift(kept: &[Row], name: &'static str) -> Result<Option<Drift>, NotJu
         return Err(NotJudged);
     }
     let noise = about_the_line(&x);
-    let tau = Estimate::of(&noise).tau;
+    let (tau, _) = ar1_error(&noise);
     if !tau.is_finite() {
         return Err(NotJudged);
     }

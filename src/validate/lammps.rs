@@ -130,8 +130,14 @@ pub fn estimates(rows: &[Vec<f64>], case: &Case, pressure: f64) -> Estimates {
         ("p_yy_over_p".to_string(), series(&|r| r[p] / pressure)),
         ("phi".to_string(), series(&|r| r[phi])),
         ("z".to_string(), series(&|r| r[z])),
-        ("N1_over_p_y".to_string(), series(&|r| (r[xx] - r[yy]) / pressure)),
-        ("N2_over_p_y".to_string(), series(&|r| (r[yy] - r[zz]) / pressure)),
+        (
+            "N1_over_p_y".to_string(),
+            series(&|r| (r[xx] - r[yy]) / pressure),
+        ),
+        (
+            "N2_over_p_y".to_string(),
+            series(&|r| (r[yy] - r[zz]) / pressure),
+        ),
     ])
 }
 

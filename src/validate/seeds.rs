@@ -57,7 +57,10 @@ pub struct Pooled {
 
 /// The `chi2 / dof` interval holding the central 95 % of `chi^2_dof / dof`.
 pub fn interval(dof: usize) -> (f64, f64) {
-    (quantile(dof, 0.025) / dof as f64, quantile(dof, 0.975) / dof as f64)
+    (
+        quantile(dof, 0.025) / dof as f64,
+        quantile(dof, 0.975) / dof as f64,
+    )
 }
 
 /// The `p`-quantile of `chi^2_dof` (bisection on the regularised gamma
