@@ -46,7 +46,19 @@ pub fn reference_text(c: &Check) -> String {
             let d = digits(mean);
             format!("{} +- {}", number(mean, d), number(error, d))
         }
-        Reference::Range { low, high } => format!("{low} to {high}"),
+        Reference::Range { low, high } if !(low.is_finite() && high.is_finite()) => "-".into(),
+        Reference::Range { low, high } => {
+            // As published where it is short (0.1 to 0.12), else 3 decimals.
+            let show = |x: f64| {
+                let short = x.to_string();
+                if short.len() <= 6 {
+                    short
+                } else {
+                    format!("{x:.3}")
+                }
+            };
+            format!("{} to {}", show(low), show(high))
+        }
         Reference::Claim => "the paper".into(),
     }
 }

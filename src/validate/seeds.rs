@@ -219,7 +219,10 @@ pub fn run(dir: Option<&Path>) -> Result<Vec<Check>, ValidateError> {
                     quantity: "every error bar".into(),
                     value: f64::NAN,
                     error: f64::NAN,
-                    reference: Reference::Claim,
+                    reference: Reference::Range {
+                        low: f64::NAN,
+                        high: f64::NAN,
+                    },
                     tolerance: 0.0,
                     outcome: Outcome::NoData,
                     note: format!(
