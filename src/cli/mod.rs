@@ -164,11 +164,11 @@ pub enum Command {
         /// validation/paper/grid when it is there).
         #[arg(long)]
         sweep: Option<PathBuf>,
-        /// The sweep directory of the seed checks: its runs that differ
-        /// only in run.seed test the error bars (default
-        /// validation/seeds/sweep when it is there).
-        #[arg(long)]
-        seeds: Option<PathBuf>,
+        /// A sweep directory for the seed checks: its runs that differ only
+        /// in run.seed test the error bars (repeatable; default: the
+        /// committed gain scans of validation/barostat/ that are here).
+        #[arg(long = "seeds", value_name = "DIR")]
+        seeds: Vec<PathBuf>,
         /// Concurrent runs (default: all cores).
         #[arg(long, default_value_t = 0)]
         jobs: usize,

@@ -13,7 +13,8 @@
 //!   are listed as "no data", not passed.
 //!
 //! - [`seeds`]: the error bars against the scatter of runs that differ
-//!   only in their seed (by default the committed `validation/seeds/sweep`).
+//!   only in their seed (by default the committed sweeps of the barostat's
+//!   gain scans, `validation/barostat/`).
 //!
 //! A check passes when rodflow and the reference differ by at most
 //! `max(3 combined standard errors, the stated tolerance)`; a range
@@ -258,9 +259,9 @@ pub struct Options {
     pub out: PathBuf,
     /// The sweep directory of the published checks.
     pub sweep: Option<PathBuf>,
-    /// The sweep directory of the seed checks (default
-    /// [`seeds::DEFAULT_DIR`]).
-    pub seeds: Option<PathBuf>,
+    /// The sweep directories of the seed checks (none: those of
+    /// [`seeds::DEFAULT_DIRS`] that are here).
+    pub seeds: Vec<PathBuf>,
 }
 
 /// The sweep checked when none is named: the committed campaign, found
@@ -294,7 +295,7 @@ pub fn run(options: &Options, say: &(dyn Fn(&str) + Sync)) -> Result<Vec<Check>,
     };
     checks.extend(published::literature(fits.as_ref()));
     checks.extend(published::paper(fits.as_ref()));
-    checks.extend(seeds::run(options.seeds.as_deref())?);
+    checks.extend(seeds::run(&options.seeds)?);
     Ok(checks)
 }
 

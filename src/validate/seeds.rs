@@ -9,8 +9,10 @@
 //! only: under pressure control the barostat pins its mean, so its
 //! fluctuation-based error is larger than the seeds' scatter by design.
 //!
-//! The seeds are read from a sweep directory (`runs.csv`), by default the
-//! committed `validation/seeds/sweep`. A quantity whose error is not
+//! The seeds are read from sweep directories (`runs.csv`), by default the
+//! committed ones of [`DEFAULT_DIRS`] (the barostat's gain scans and the
+//! default run at two gains: every gain is a steady state of its own, and
+//! its seeds test the error bars as well as any). A quantity whose error is not
 //! measurable in a run (null in `summary.json`, empty in `runs.csv`) leaves
 //! that group out of its test, which the note counts; a quantity with no
 //! group left has no data. The orientation of spheres is not tested.
@@ -18,14 +20,19 @@
 use super::{Check, Outcome, Reference, ValidateError};
 use crate::analysis::fit::gamma_q;
 use crate::observe::steady::ORIENTATION_COLUMNS;
-use crate::sweep::index::{RunsTable, SEED};
-use std::path::Path;
+use crate::sweep::index::{RunRow, RunsTable, SEED};
+use std::path::PathBuf;
 
 /// The group of checks.
 pub const SEEDS: &str = "seeds";
 
-/// The committed seeds (`rodflow validate` from the repository's root).
-pub const DEFAULT_DIR: &str = "validation/seeds/sweep";
+/// The committed sweeps with seeds (`rodflow validate` from the
+/// repository's root).
+pub const DEFAULT_DIRS: &[&str] = &[
+    "validation/barostat/gain-scan",
+    "validation/barostat/gain-scan-I0.01",
+    "validation/barostat/default-gain",
+];
 
 /// The quantities whose error bars are tested.
 pub const QUANTITIES: &[&str] = &[
@@ -79,25 +86,29 @@ fn quantile(dof: usize, p: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// Pool every quantity of [`QUANTITIES`] over the groups of seeds of
-/// `table` (runs that differ only in `run.seed`, at least two done).
-pub fn pool(table: &RunsTable) -> Vec<(&'static str, Pooled)> {
-    let params: Vec<String> = table
-        .parameters()
-        .into_iter()
-        .filter(|p| p != SEED)
-        .collect();
-    let mut groups: Vec<(Vec<String>, Vec<usize>)> = Vec::new();
-    let rows: Vec<_> = table.done().collect();
-    for (k, row) in rows.iter().enumerate() {
-        let key: Vec<String> = params
-            .iter()
-            .map(|p| row.params.get(p).cloned().unwrap_or_default())
+/// Pool every quantity of [`QUANTITIES`] over the groups of seeds of the
+/// `tables` (in each, runs that differ only in `run.seed`, at least two
+/// done).
+pub fn pool(tables: &[RunsTable]) -> Vec<(&'static str, Pooled)> {
+    let mut groups: Vec<Vec<&RunRow>> = Vec::new();
+    for table in tables {
+        let params: Vec<String> = table
+            .parameters()
+            .into_iter()
+            .filter(|p| p != SEED)
             .collect();
-        match groups.iter_mut().find(|(g, _)| *g == key) {
-            Some((_, members)) => members.push(k),
-            None => groups.push((key, vec![k])),
+        let mut keyed: Vec<(Vec<String>, Vec<&RunRow>)> = Vec::new();
+        for row in table.done() {
+            let key: Vec<String> = params
+                .iter()
+                .map(|p| row.params.get(p).cloned().unwrap_or_default())
+                .collect();
+            match keyed.iter_mut().find(|(g, _)| *g == key) {
+                Some((_, members)) => members.push(row),
+                None => keyed.push((key, vec![row])),
+            }
         }
+        groups.extend(keyed.into_iter().map(|(_, m)| m));
     }
     QUANTITIES
         .iter()
@@ -108,8 +119,8 @@ pub fn pool(table: &RunsTable) -> Vec<(&'static str, Pooled)> {
                 groups: 0,
                 not_measurable: 0,
             };
-            for (_, members) in groups.iter().filter(|(_, m)| m.len() >= 2) {
-                let spheres = rows[members[0]]
+            for members in groups.iter().filter(|m| m.len() >= 2) {
+                let spheres = members[0]
                     .param("particles.aspect_ratio")
                     .is_some_and(|a| a <= 1.0);
                 if spheres && ORIENTATION_COLUMNS.contains(&q) {
@@ -117,7 +128,7 @@ pub fn pool(table: &RunsTable) -> Vec<(&'static str, Pooled)> {
                 }
                 let values: Option<Vec<(f64, f64)>> = members
                     .iter()
-                    .map(|&k| rows[k].with_error(q).filter(|(_, e)| *e > 0.0))
+                    .map(|r| r.with_error(q).filter(|(_, e)| *e > 0.0))
                     .collect();
                 let Some(values) = values else {
                     p.not_measurable += 1;
@@ -137,9 +148,11 @@ pub fn pool(table: &RunsTable) -> Vec<(&'static str, Pooled)> {
         .collect()
 }
 
-/// One check per quantity on the seeds of the sweep in `dir`.
-pub fn checks_of(table: &RunsTable, dir: &Path) -> Vec<Check> {
-    pool(table)
+/// One check per quantity on the seeds of the sweeps `tables` (read from
+/// `dirs`, named in the notes).
+pub fn checks_of(tables: &[RunsTable], dirs: &[PathBuf]) -> Vec<Check> {
+    let names: Vec<String> = dirs.iter().map(|d| d.display().to_string()).collect();
+    pool(tables)
         .into_iter()
         .map(|(q, p)| {
             let value = if p.dof > 0 {
@@ -160,7 +173,7 @@ pub fn checks_of(table: &RunsTable, dir: &Path) -> Vec<Check> {
             } else {
                 Outcome::Fail
             };
-            let verdict = if !(p.dof > 0) {
+            let verdict = if p.dof == 0 {
                 String::new()
             } else if value > high {
                 "; the errors are too small".to_string()
@@ -171,7 +184,7 @@ pub fn checks_of(table: &RunsTable, dir: &Path) -> Vec<Check> {
             };
             Check {
                 group: SEEDS,
-                case: format!("seeds of {}", dir.display()),
+                case: format!("{} groups of seeds", p.groups),
                 quantity: q.to_string(),
                 value,
                 error: 0.0,
@@ -182,12 +195,12 @@ pub fn checks_of(table: &RunsTable, dir: &Path) -> Vec<Check> {
                 tolerance: 0.0,
                 outcome,
                 note: format!(
-                    "chi2/dof of the seeds about their weighted means, over {} groups ({} dof{}){}{}",
-                    p.groups,
+                    "chi2/dof of the seeds about their weighted means ({} dof{}) against the central \
+                     95 % of chi2_dof/dof{}{}; from {}",
                     p.dof,
                     if p.not_measurable > 0 {
                         format!(
-                            "; {} more left out: an error not measurable in a run",
+                            "; {} more groups left out: an error not measurable in a run",
                             p.not_measurable
                         )
                     } else {
@@ -198,43 +211,51 @@ pub fn checks_of(table: &RunsTable, dir: &Path) -> Vec<Check> {
                     } else {
                         ""
                     },
-                    verdict
+                    verdict,
+                    names.join(", ")
                 ),
             }
         })
         .collect()
 }
 
-/// The seed checks of the sweep in `dir`; no data (one check saying so)
-/// when there is none.
-pub fn run(dir: Option<&Path>) -> Result<Vec<Check>, ValidateError> {
-    let dir = match dir {
-        Some(d) => d.to_path_buf(),
-        None => {
-            let d = Path::new(DEFAULT_DIR).to_path_buf();
-            if !d.join("runs.csv").exists() {
-                return Ok(vec![Check {
-                    group: SEEDS,
-                    case: "seeds".into(),
-                    quantity: "every error bar".into(),
-                    value: f64::NAN,
-                    error: f64::NAN,
-                    reference: Reference::Range {
-                        low: f64::NAN,
-                        high: f64::NAN,
-                    },
-                    tolerance: 0.0,
-                    outcome: Outcome::NoData,
-                    note: format!(
-                        "no {DEFAULT_DIR} here (run from the repository's root, or name one with --seeds)"
-                    ),
-                }]);
-            }
-            d
-        }
+/// The seed checks of the sweeps `dirs` (default: those of
+/// [`DEFAULT_DIRS`] that are here); no data (one check saying so) when
+/// there is none.
+pub fn run(dirs: &[PathBuf]) -> Result<Vec<Check>, ValidateError> {
+    let dirs: Vec<PathBuf> = if dirs.is_empty() {
+        DEFAULT_DIRS
+            .iter()
+            .map(PathBuf::from)
+            .filter(|d| d.join("runs.csv").exists())
+            .collect()
+    } else {
+        dirs.to_vec()
     };
-    let table = RunsTable::read(&dir)?;
-    Ok(checks_of(&table, &dir))
+    if dirs.is_empty() {
+        return Ok(vec![Check {
+            group: SEEDS,
+            case: "seeds".into(),
+            quantity: "every error bar".into(),
+            value: f64::NAN,
+            error: f64::NAN,
+            reference: Reference::Range {
+                low: f64::NAN,
+                high: f64::NAN,
+            },
+            tolerance: 0.0,
+            outcome: Outcome::NoData,
+            note: format!(
+                "none of {} here (run from the repository's root, or name sweeps with --seeds)",
+                DEFAULT_DIRS.join(", ")
+            ),
+        }]);
+    }
+    let tables = dirs
+        .iter()
+        .map(|d| RunsTable::read(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(checks_of(&tables, &dirs))
 }
 
 #[cfg(test)]
@@ -276,7 +297,7 @@ mod tests {
             let dir = tempfile::tempdir().unwrap();
             std::fs::write(dir.path().join("runs.csv"), text).unwrap();
             let t = RunsTable::read(dir.path()).unwrap();
-            let c = checks_of(&t, dir.path());
+            let c = checks_of(&[t], &[dir.path().to_path_buf()]);
             c.into_iter().find(|c| c.quantity == "mu").unwrap()
         };
         let honest = table(1.0, &mut rng);
