@@ -14,8 +14,9 @@ strain >= `--from` (3 by default) and its error by block averaging
 error), for mu = sigma_xy / p_yy, p_yy / p_y, phi and z.
 
 Each finished case is kept in DIR/cases/ (JSON), so the suite can be
-stopped and run again without redoing them; cases go cheapest (highest I)
-first, `--inertial I` restricts them.
+stopped and run again without redoing them (a case kept from before a
+quantity was compared lacks it: the tables and the reference leave it out); cases go cheapest (highest I)
+first, `--inertial I` and `--friction MU` restrict them.
 
 Printed and written to DIR (default validation/lammps/last): runs.csv (one
 row per case, code and quantity), table.md (per (mu_p, I): the mean over
@@ -279,14 +280,18 @@ def table(results):
     for (mu_p, inertial, seed), ours, theirs in results:
         g = groups.setdefault((mu_p, inertial), {"rodflow": {}, "lammps": {}})
         for q in QUANTITIES:
-            g["rodflow"].setdefault(q, []).append(ours[q])
-            g["lammps"].setdefault(q, []).append(theirs[q])
+            # A case cached before a quantity was compared lacks it.
+            if q in ours and q in theirs:
+                g["rodflow"].setdefault(q, []).append(ours[q])
+                g["lammps"].setdefault(q, []).append(theirs[q])
     lines = [
         "| mu_p | I | quantity | rodflow | LAMMPS | diff (sigma) | diff (%) | seeds |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for (mu_p, inertial), g in sorted(groups.items()):
         for q in QUANTITIES:
+            if q not in g["rodflow"]:
+                continue
             a, ea, n = combine(g["rodflow"][q])
             b, eb, _ = combine(g["lammps"][q])
             sig = (a - b) / math.hypot(ea, eb)
@@ -315,6 +320,8 @@ def main():
     ap.add_argument("--keep", action="store_true", help="keep the work directories")
     ap.add_argument("--inertial", type=float, action="append",
                     help="only the cases at this I (repeatable)")
+    ap.add_argument("--friction", type=float, action="append",
+                    help="only the cases at this mu_p (repeatable)")
     args = ap.parse_args()
     args.seeds = args.seeds or (1 if args.quick else 3)
     args.strain = args.strain or (6.0 if args.quick else 8.0)
@@ -330,6 +337,8 @@ def main():
     suite = QUICK if args.quick else FULL
     if args.inertial:
         suite = [(mu, i) for (mu, i) in suite if any(math.isclose(i, x) for x in args.inertial)]
+    if args.friction:
+        suite = [(mu, i) for (mu, i) in suite if any(math.isclose(mu, x) for x in args.friction)]
     cases = [(mu, i, s) for (mu, i) in suite for s in range(1, args.seeds + 1)]
     # Cheapest (highest I) first: a suite stopped part-way has whole cases.
     cases.sort(key=lambda c: (-c[1], c[0], c[2]))
@@ -348,7 +357,8 @@ def main():
         for (mu_p, inertial, seed), ours, theirs in sorted(results):
             for code, est in (("rodflow", ours), ("lammps", theirs)):
                 for q in QUANTITIES:
-                    w.writerow([mu_p, inertial, seed, code, q, repr(est[q][0]), repr(est[q][1])])
+                    if q in est:
+                        w.writerow([mu_p, inertial, seed, code, q, repr(est[q][0]), repr(est[q][1])])
     text = table(results)
     with open(os.path.join(args.out, "table.md"), "w") as f:
         f.write(text)
@@ -359,8 +369,9 @@ def main():
                         "stderr"])
             for (mu_p, inertial, seed), _, theirs in sorted(results):
                 for q in QUANTITIES:
-                    w.writerow([args.particles, args.strain, args.start, mu_p, inertial, seed, q,
-                                repr(theirs[q][0]), repr(theirs[q][1])])
+                    if q in theirs:
+                        w.writerow([args.particles, args.strain, args.start, mu_p, inertial, seed, q,
+                                    repr(theirs[q][0]), repr(theirs[q][1])])
     print(text)
 
 

@@ -265,9 +265,15 @@ mod tests {
         let full = reference(FULL).unwrap();
         let quick = reference(QUICK).unwrap();
         assert!(!quick.is_empty());
-        for (_, e) in full.iter().chain(&quick) {
+        // Every case has the first four quantities; the normal stress
+        // differences, added later, are in the quick suite and wherever
+        // LAMMPS has been run again since (the others' checks have no data).
+        for (k, (_, e)) in quick.iter().chain(&full).enumerate() {
             for (q, _) in QUANTITIES {
-                let (m, s) = e[*q];
+                let Some(&(m, s)) = e.get(*q) else {
+                    assert!(k >= quick.len() && q.starts_with('N'), "{q} missing");
+                    continue;
+                };
                 assert!(m.is_finite() && s > 0.0, "{q}: {m} +- {s}");
             }
         }
