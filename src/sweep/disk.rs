@@ -19,11 +19,21 @@ pub fn hash_of(config: &Config) -> String {
 }
 
 /// The record of a run directory, if it refers to the configuration of
-/// hash `hash`.
+/// hash `hash`: recorded with that hash, or by an older version whose
+/// configuration had fewer keys (the hash is of the whole text, so every
+/// key added since changes it), when the directory's `config.toml`, read by
+/// this version (the new keys at their defaults), hashes to `hash`. Without
+/// this a new version would take a finished campaign for pending and run
+/// it all again.
 fn record_for(dir: &Path, hash: &str) -> Option<Record> {
     let record: Record =
         serde_json::from_str(&std::fs::read_to_string(dir.join(RECORD)).ok()?).ok()?;
-    (record.config_hash == hash).then_some(record)
+    if record.config_hash == hash {
+        return Some(record);
+    }
+    let text = std::fs::read_to_string(dir.join("config.toml")).ok()?;
+    let config = Config::from_toml(&text).ok()?;
+    (hash_of(&config) == hash).then_some(record)
 }
 
 /// Done or failed (with the error) by its record, else `None`.

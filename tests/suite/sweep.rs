@@ -451,6 +451,61 @@ fn a_run_directory_of_another_configuration_is_not_mixed_in() {
     }
 }
 
+/// A finished campaign read by a newer version whose configuration has
+/// more keys: its runs' records carry the old hash (of a text without the
+/// new keys) and no checkpoints (a clone), yet they are done, not started
+/// again from their config.toml.
+#[test]
+fn finished_runs_of_an_older_version_stay_done() {
+    let tmp = temp();
+    let one = SPEC.replace(
+        "particles.aspect_ratio = [1.0, 2.0]\ncontact.friction = [0.1, 1.0]\nshear.inertial_number = [0.1, 0.2, 0.3]",
+        "shear.inertial_number = [0.1, 0.2]",
+    );
+    let spec = write_spec(tmp.path(), "two.toml", &one);
+    let out = tmp.path().join("s");
+    assert!(sweep(&spec, &out).status.success());
+    let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    for e in std::fs::read_dir(out.join("runs")).unwrap() {
+        let dir = e.unwrap().path();
+        // As an older version wrote them: config.toml without a key added
+        // since (at its default), a record with another hash, no checkpoints.
+        let config = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+        let older: String = config
+            .lines()
+            .filter(|l| !l.starts_with("target_quantity ="))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert_ne!(older, config);
+        std::fs::write(dir.join("config.toml"), older).unwrap();
+        let record = std::fs::read_to_string(dir.join("sweep_status.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&record).unwrap();
+        let hash = v["config_hash"].as_str().unwrap().to_string();
+        std::fs::write(
+            dir.join("sweep_status.json"),
+            record.replace(&hash, "0123456789abcdef"),
+        )
+        .unwrap();
+        std::fs::remove_dir_all(dir.join("checkpoints")).unwrap();
+    }
+    // Every execution of a run leaves a claim file: none may be added.
+    let claims = || {
+        std::fs::read_dir(out.join("claims"))
+            .unwrap()
+            .map(|e| std::fs::read_dir(e.unwrap().path()).unwrap().count())
+            .sum::<usize>()
+    };
+    let before = claims();
+    let o = sweep(&spec, &out);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("2 of 2 runs done"), "{}", text(&o));
+    assert_eq!(claims(), before, "a finished run was run again");
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.csv")).unwrap(),
+        index
+    );
+}
+
 // ---------------------------------------------------------------------------
 // Many workers on one sweep directory.
 
