@@ -33,6 +33,8 @@ pub fn value_text(c: &Check) -> String {
             Outcome::NoData => "-".into(),
         },
         _ if !c.value.is_finite() => "-".into(),
+        // A statistic without an error of its own (the seeds' chi2/dof).
+        _ if c.error == 0.0 => number(c.value, digits(c.value)),
         _ => {
             let d = digits(c.value);
             format!("{} +- {}", number(c.value, d), number(c.error, d))
@@ -70,6 +72,7 @@ pub fn tolerance_text(c: &Check) -> String {
             super::SIGMAS,
             number(100.0 * c.tolerance, 1)
         ),
+        Reference::Range { .. } if c.error == 0.0 => "inside the range".into(),
         Reference::Range { .. } => format!("in range or {} sigma", super::RANGE_SIGMAS),
         Reference::Claim => "-".into(),
     }
