@@ -4,11 +4,17 @@ of mu, phi, z, N1/p, N2/p, p_yy/p_y, with the error of that mean (the larger
 of the seeds' stated errors combined and their scatter, as `rodflow fit`
 combines seeds), and each one's difference from the smallest gain's.
 
-    python3 validation/barostat/table.py validation/barostat/gain-scan [more sweep dirs]
+    python3 validation/barostat/table.py validation/barostat/gain-scan validation/barostat/volume
+
+(sweep directories, or directories of runs under DIR/runs without a
+runs.csv: the imposed-volume runs, listed as gain "volume").
 """
 import csv
+import json
 import math
+import os
 import sys
+import tomllib
 
 Q = ["mu", "phi", "z", "N1_over_p", "N2_over_p", "p_yy"]
 P_Y = 1e-3
@@ -24,10 +30,35 @@ def combined(values):
     return mean, max(stated, scatter), n
 
 
+def rows_of(d):
+    """The rows of a sweep's runs.csv, or of the run directories under
+    d/runs without one (their summary.json and config.toml)."""
+    if os.path.exists(f"{d}/runs.csv"):
+        return list(csv.DictReader(open(f"{d}/runs.csv")))
+    out = []
+    for name in sorted(os.listdir(f"{d}/runs")):
+        run = f"{d}/runs/{name}"
+        if not os.path.exists(f"{run}/summary.json"):
+            continue
+        s = json.load(open(f"{run}/summary.json"))
+        c = tomllib.load(open(f"{run}/config.toml", "rb"))
+        r = {"status": "done",
+             "particles.aspect_ratio": str(c["particles"]["aspect_ratio"]),
+             "contact.friction": str(c["contact"]["friction"]),
+             "shear.inertial_number": str(c["shear"]["inertial_number"]),
+             "shear.barostat_gain": str(c["shear"]["barostat_gain"]),
+             "shear.control": c["shear"].get("control", "pressure")}
+        for q in Q:
+            r[q] = "" if s[q]["mean"] is None else str(s[q]["mean"])
+            r[q + "_err"] = "" if s[q]["stderr"] is None else str(s[q]["stderr"])
+        out.append(r)
+    return out
+
+
 def main():
     groups = {}
     for d in sys.argv[1:]:
-        for r in csv.DictReader(open(f"{d}/runs.csv")):
+        for r in rows_of(d):
             if r["status"] != "done":
                 continue
             control = r.get("shear.control") or "pressure"
