@@ -32,9 +32,9 @@ pub struct ContactSums {
     pub sliding_power: f64,
     pub elastic_energy: f64,
     /// `sum |xi|^2` of the tangential springs discarded at this evaluation
-    /// because their contacts opened (every step, not only full ones: the
-    /// branch is rare). [`crate::contact::LinearSpringDashpot::spring_energy`] turns
-    /// it into the energy lost with them.
+    /// because their contacts opened (full steps only, like the powers).
+    /// [`crate::contact::LinearSpringDashpot::spring_energy`] turns it into
+    /// the energy lost with them.
     pub released_spring: f64,
     pub contacts: u64,
     pub sliding: u64,

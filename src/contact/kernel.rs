@@ -430,17 +430,23 @@ fn walk<L: ContactLaw, const AHEAD: bool>(
         }
         let (batch, detail) = (&mut pairs[from..to], &mut details[from..to]);
         touching.len = 0;
-        let released = &mut sums.released_spring;
-        if p.spheres {
-            geometry::<true, AHEAD>(p, domain, batch, &mut touching, released);
-        } else {
-            geometry::<false, AHEAD>(p, domain, batch, &mut touching, released);
-        }
-        let records = (b * BATCH, batch, detail);
-        let out = (&mut *sums, &mut max_at);
         if measure == Measure::Full {
+            sums.released_spring += if p.spheres {
+                geometry::<true, AHEAD, true>(p, domain, batch, &mut touching)
+            } else {
+                geometry::<false, AHEAD, true>(p, domain, batch, &mut touching)
+            };
+            let records = (b * BATCH, batch, detail);
+            let out = (&mut *sums, &mut max_at);
             law_phase::<L, true>(law, p, predicted, domain, dt, records, &touching, out, add);
         } else {
+            if p.spheres {
+                geometry::<true, AHEAD, false>(p, domain, batch, &mut touching);
+            } else {
+                geometry::<false, AHEAD, false>(p, domain, batch, &mut touching);
+            }
+            let records = (b * BATCH, batch, detail);
+            let out = (&mut *sums, &mut max_at);
             law_phase::<L, false>(law, p, predicted, domain, dt, records, &touching, out, add);
         }
     }
@@ -482,16 +488,18 @@ fn pad3(a: &[[f64; BATCH]; 3], g: usize, len: usize) -> V4 {
 }
 
 /// Phase 1: the geometry of every pair of the batch. A pair found apart
-/// that was touching has its tangential spring discarded: `released` adds
-/// its `|xi|^2` (the contact law turns it into energy).
+/// that was touching has its tangential spring discarded: with `FULL`
+/// ([`Measure::Full`]) the sum of their `|xi|^2` is returned (the contact
+/// law turns it into energy; 0 otherwise: the minimal steps' loop is the
+/// one without it, which carried no floating-point sum from pair to pair).
 #[inline(always)]
-fn geometry<const SPHERES: bool, const AHEAD: bool>(
+fn geometry<const SPHERES: bool, const AHEAD: bool, const FULL: bool>(
     p: &PairView,
     domain: &LeesEdwardsBox,
     batch: &mut [Pair],
     out: &mut Touching,
-    released: &mut f64,
-) {
+) -> f64 {
+    let mut released = 0.0;
     let len = batch.len();
     for g in (0..len).step_by(W) {
         let i = p.checked(group_indices(len, g, |k| batch[k].i as usize));
@@ -514,10 +522,13 @@ fn geometry<const SPHERES: bool, const AHEAD: bool>(
             if apart.lane(k) {
                 // Apart: clear the record once, then leave its cache line clean.
                 if pair.flags != 0 || pair.prepaid != 0.0 {
-                    *released += pair.spring.length_squared();
-                    pair.flags = 0;
-                    pair.prepaid = 0.0;
-                    pair.spring = DVec3::ZERO;
+                    if FULL {
+                        released += release(pair);
+                    } else {
+                        pair.flags = 0;
+                        pair.prepaid = 0.0;
+                        pair.spring = DVec3::ZERO;
+                    }
                 }
             } else {
                 if AHEAD {
@@ -537,6 +548,20 @@ fn geometry<const SPHERES: bool, const AHEAD: bool>(
             }
         }
     }
+    released
+}
+
+/// Clear the record of a pair that was touching and is apart: its `|xi|^2`
+/// (the spring discarded). Out of line and cold, so that the loop of full
+/// steps keeps the rare branch a branch.
+#[cold]
+#[inline(never)]
+fn release(pair: &mut Pair) -> f64 {
+    let xi2 = pair.spring.length_squared();
+    pair.flags = 0;
+    pair.prepaid = 0.0;
+    pair.spring = DVec3::ZERO;
+    xi2
 }
 
 /// Phase 2: the contact law of the touching pairs of the batch. `FULL`
