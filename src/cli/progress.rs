@@ -38,7 +38,7 @@ impl Terminal {
 /// One line of progress: strain, mu, p_yy, speed, time left.
 fn status(p: &Progress) -> String {
     format!(
-        "strain {:.3}/{}: mu = {:.4}, p_yy = {:.4e}, {:.3e} particle-steps/s, {} left",
+        "strain {:.3}/{:.2}: mu = {:.4}, p_yy = {:.4e}, {:.3e} particle-steps/s, {} left",
         p.strain,
         p.target_strain,
         p.mu,

@@ -368,12 +368,18 @@ pub fn sweep(request: Request) -> Result<Ended, Report> {
                 println!("  failed {name}: {}", error.as_deref().unwrap_or("?"));
             }
         }
-        let drifts = monitor.drifts.lock().expect("lock").len();
+        // All the directory's drifting runs (runs.csv), not only this
+        // worker's; those it ran itself said so as they finished.
+        let mine = monitor.drifts.lock().expect("lock").len();
+        let drifts = crate::sweep::index::RunsTable::read(&out)
+            .map(|t| t.done().filter(|r| !r.drift.is_empty()).count())
+            .unwrap_or(mine);
         if drifts > 0 {
             println!(
-                "{drifts} runs drift within their steady window (the `drift` column of runs.csv \
-                 says in what; each run's log.txt has the numbers): their error bars there are \
-                 too small; run longer (raise run.strain in the sweep file and start it again)"
+                "{drifts} of the done runs drift within their steady window ({mine} of them run \
+                 by this worker; the `drift` column of runs.csv says in what, each run's log.txt \
+                 has the numbers): their error bars there are too small; run longer (raise \
+                 run.strain in the sweep file and start it again)"
             );
         }
         if elsewhere > 0 && !outcome.interrupted {
