@@ -448,6 +448,17 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             set,
             quiet,
         } => {
+            if let Err(e) = overrides::check_syntax(&set) {
+                return Err(diagnostics::report(
+                    &e,
+                    &diagnostics::Source {
+                        name: "the command line".to_string(),
+                        text: "",
+                        sets: &set,
+                    },
+                )
+                .into());
+            }
             let (text, stem, name) = match &config {
                 Some(path) => (
                     std::fs::read_to_string(path)

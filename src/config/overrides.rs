@@ -23,6 +23,32 @@ pub fn resolve(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
     Ok(config)
 }
 
+/// Check that every `--set` is `section.key=value` (without reading any
+/// configuration): run first, so that `--set particles.count 300`, whose
+/// value the command line takes for the configuration file, is reported as
+/// the bad `--set` it is rather than as a file that cannot be read.
+pub fn check_syntax(sets: &[String]) -> Result<(), ConfigError> {
+    let mut scratch = toml::Table::new();
+    for set in sets {
+        if !set.contains('=') {
+            return Err(ConfigError::Override {
+                arg: set.clone(),
+                message: format!(
+                    "expected KEY=VALUE, e.g. {} (with a space instead of `=`, the value is \
+                     taken for the configuration file)",
+                    if set.contains('.') {
+                        format!("{set}=VALUE")
+                    } else {
+                        "contact.friction=0.2".to_string()
+                    }
+                ),
+            });
+        }
+        apply(&mut scratch, set)?;
+    }
+    Ok(())
+}
+
 /// The `--set` that made the typed configuration fail: the first after
 /// which the file with the sets so far no longer reads.
 fn blame(mut table: toml::Table, sets: &[String], error: toml::de::Error) -> ConfigError {

@@ -82,6 +82,28 @@ fn the_command_line_shows_the_message_at_the_bad_line() {
     assert!(!out.path().join("never").exists(), "nothing may be written");
 }
 
+/// `--set KEY VALUE` (a space for the `=`): the value would be taken for
+/// the configuration file; the bad `--set` is what is reported.
+#[test]
+fn a_set_without_its_equals_sign_is_reported_as_such() {
+    let out = tempfile::tempdir().unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+        .args(["run", "--set", "particles.count", "300", "--out"])
+        .arg(out.path().join("never"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{stderr}");
+    assert!(
+        flat(&stderr).contains(&flat(
+            "bad --set `particles.count`: expected KEY=VALUE, e.g. particles.count=VALUE"
+        )),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("reading 300"), "{stderr}");
+    assert!(!out.path().join("never").exists());
+}
+
 #[test]
 fn overrides_are_checked_like_the_file() {
     let run = Command::new(env!("CARGO_BIN_EXE_rodflow"))
