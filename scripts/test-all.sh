@@ -7,21 +7,37 @@
 #
 #   scripts/test-all.sh            # what .ci/run runs
 #
-# Needs: python3 with pip (it installs `gsd`, and for the bindings
-# `maturin`, `pytest`, `numpy`, `pandas`, when missing);
-# for the MPI test, OpenMPI and libclang (Debian/Ubuntu:
+# Needs: python3 with its venv module (Debian/Ubuntu: `apt-get install
+# python3-venv`). The Python packages the tests use (`gsd`, the reference
+# reader of trajectory.gsd; `maturin`, `pytest`, `numpy`, `pandas` and
+# rodflow's bindings themselves) go into a virtual environment of the
+# tests' own, target/test-venv (RODFLOW_TEST_VENV to put it elsewhere),
+# made on the first run: the Python you use is left as it was.
+# For the MPI test, OpenMPI and libclang (Debian/Ubuntu:
 # `apt-get install libopenmpi-dev openmpi-bin clang libclang-dev`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-pip_install() { python3 -m pip install --quiet --disable-pip-version-check "$@"; }
-if ! python3 -c "import gsd" 2>/dev/null; then
-    pip_install gsd
+venv="${RODFLOW_TEST_VENV:-$PWD/target/test-venv}"
+if [ ! -x "$venv/bin/python3" ]; then
+    mkdir -p "$(dirname "$venv")"
+    python3 -m venv "$venv" || {
+        echo "error: could not make the tests' virtual environment $venv" \
+             "(Debian/Ubuntu: apt-get install python3-venv)" >&2
+        exit 1
+    }
 fi
+pip_install() { "$venv/bin/python3" -m pip install --quiet --disable-pip-version-check "$@"; }
+if ! "$venv/bin/python3" -c "import gsd, maturin, pytest, numpy, pandas" 2>/dev/null; then
+    pip_install gsd maturin pytest numpy pandas
+fi
+# Every `python3` below, and the one the Rust trajectory test starts, is
+# the environment's.
+export PATH="$venv/bin:$PATH"
 
-# Everything with the default features first: the same build as `cargo
-# run --release`, so after the quick start this compiles only the tests
-# (one test binary, tests/suite/).
+# Everything with the default features first (the test-only dependencies
+# change the features some dependencies are built with, so this is a second
+# build of those and of the library, then one test binary, tests/suite/).
 cargo test --release
 
 # The quick validation: two sphere cases against LAMMPS's committed
@@ -35,9 +51,6 @@ cargo test --release
 # The Python bindings: `pip install ./python` builds them (maturin, a
 # release build of the engine without its command line), then pytest
 # compares them with the binary built above.
-if ! python3 -c "import maturin, pytest, numpy, pandas" 2>/dev/null; then
-    pip_install maturin pytest numpy pandas
-fi
 pip_install ./python
 RODFLOW_BIN="$PWD/target/release/rodflow" python3 -m pytest -q python/tests
 

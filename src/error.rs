@@ -13,6 +13,8 @@ pub enum ConfigError {
         detail: String,
         /// Byte range of the offending text.
         span: Option<std::ops::Range<usize>>,
+        /// The dotted key there, where the text names one.
+        key: Option<String>,
     },
     #[error("`{key}` = {value} is out of range: allowed is {allowed}")]
     OutOfRange {

@@ -282,11 +282,6 @@ impl Compressor {
         }
         Ok(None)
     }
-
-    /// Fraction of the time budget used at `step`.
-    pub fn budget_used(&self, step: u64) -> f64 {
-        step as f64 / self.max_steps.max(1) as f64
-    }
 }
 
 /// Place, compress and return the packing ready for shear (steps 1-3),

@@ -5,13 +5,16 @@
 Runs 300 rods (alpha = 2, mu_p = 0.4, I = 0.1) to a strain of 3 (a few
 seconds), prints the steady state with its error bars, and
 draws mu and p_yy / p_y against strain with the steady window shaded
-(OUT_DIR/mu_and_pressure.png). Needs matplotlib.
+(OUT_DIR/mu_and_pressure.png). Needs matplotlib: `pip install ./python[plot]`.
 """
 
 import pathlib
 import sys
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError:
+    sys.exit("this example draws with matplotlib: pip install './python[plot]' (or pip install matplotlib)")
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt

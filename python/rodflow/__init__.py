@@ -63,6 +63,12 @@ __all__ = [
 
 __version__ = _rodflow.__version__
 
+
+def __dir__():
+    # What `dir(rodflow)` and tab completion show: the API, not the modules
+    # this file imports (numpy, os, json, typing).
+    return sorted(__all__ + ["__version__"])
+
 PathLike = Union[str, "os.PathLike[str]"]
 ConfigLike = Union[Config, Mapping[str, Any], PathLike, None]
 

@@ -67,8 +67,13 @@ fn config_error(e: &EngineConfigError, text: &str, source: &str) -> PyErr {
             Some(allowed.clone()),
             overrides::locate(text, key),
         ),
-        EngineConfigError::Parse { span, .. } => (None, None, None, span.clone()),
-        EngineConfigError::Override { .. } => (None, None, None, None),
+        EngineConfigError::Parse { span, key, .. } => (key.clone(), None, None, span.clone()),
+        EngineConfigError::Override { arg, .. } => (
+            arg.split_once('=').map(|(k, _)| k.trim().to_string()),
+            None,
+            None,
+            None,
+        ),
     };
     // A dict's TOML is made here: its lines mean nothing to the user.
     let line = span

@@ -60,8 +60,16 @@ def test_dict_errors_name_the_key_without_a_line():
 
 
 def test_unknown_key_and_bad_syntax():
-    with pytest.raises(rodflow.ConfigError, match="unknown field `frction`"):
+    with pytest.raises(rodflow.ConfigError, match="unknown key `contact.frction`") as e:
         rodflow.Config({"contact": {"frction": 1.0}})
+    assert e.value.key == "contact.frction"
+    with pytest.raises(rodflow.ConfigError, match="must be a whole number") as e:
+        rodflow.Config({"particles": {"count": "300"}})
+    assert e.value.key == "particles.count"
+    assert "usize" not in str(e.value)
+    with pytest.raises(rodflow.ConfigError) as e:
+        rodflow.Config(None, ["run.strain=abc"])
+    assert e.value.key == "run.strain"
     with pytest.raises(rodflow.ConfigError, match="line 2"):
         rodflow.Config.from_toml("[contact]\nfriction = = 1\n")
     with pytest.raises(TypeError):
@@ -74,3 +82,10 @@ def test_derived_quantities():
     d = rodflow.Config().derived()
     assert d["dt"] > 0 and d["shear_rate"] > 0
     assert d["collision_time"] / d["dt"] == pytest.approx(50, rel=0.01)
+
+
+def test_dir_shows_the_api_only():
+    names = dir(rodflow)
+    assert "Config" in names and "run" in names and "__version__" in names
+    for private in ("np", "os", "json", "Any", "csv", "pathlib"):
+        assert private not in names

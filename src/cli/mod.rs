@@ -10,7 +10,7 @@ use crate::io::{checkpoint, trajectory};
 use crate::observe::summary_json::Stopped;
 use crate::runner::{self, state::RunState, Options, Outcome};
 use clap::{Parser, Subcommand};
-use miette::{miette, IntoDiagnostic};
+use miette::{miette, IntoDiagnostic, Report};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -173,14 +173,12 @@ pub enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
         /// The groups whose failed checks make the exit code 2 (every
-        /// failed check is reported either way). `lammps` alone asks that
-        /// the code agree with LAMMPS, leaving disagreements with the
-        /// published findings to be read in the report.
-        #[arg(
-            long,
-            value_delimiter = ',',
-            default_value = "lammps,literature,paper,seeds"
-        )]
+        /// failed check is reported either way). The default asks that the
+        /// code be right: agree with LAMMPS and with the published limits
+        /// of spheres. The paper's findings (`paper`) and the seed check of
+        /// the error bars (`seeds`) are results, which a correct code may
+        /// fail: name them to count them too.
+        #[arg(long, value_delimiter = ',', default_value = "lammps,literature")]
         fail_on: Vec<CheckGroup>,
     },
     /// Recompute a finished run's steady-state statistics from its
@@ -279,6 +277,7 @@ impl FitRange {
 }
 
 pub fn main() -> ExitCode {
+    quiet_broken_pipe();
     let cli = Cli::parse();
     match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
@@ -292,6 +291,99 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// The failed checks of the `fail_on` groups, and a line that says how many
+/// failed in the others and why they do not count (none when none did).
+fn counted_failures(
+    checks: &[crate::validate::Check],
+    fail_on: &[&str],
+) -> (usize, Option<String>) {
+    let failed = checks
+        .iter()
+        .filter(|c| c.outcome == crate::validate::Outcome::Fail);
+    let counted = failed
+        .clone()
+        .filter(|c| fail_on.contains(&c.group))
+        .count();
+    let mut by_group: Vec<(&str, usize)> = Vec::new();
+    for c in failed.filter(|c| !fail_on.contains(&c.group)) {
+        match by_group.iter_mut().find(|(g, _)| *g == c.group) {
+            Some((_, n)) => *n += 1,
+            None => by_group.push((c.group, 1)),
+        }
+    }
+    if by_group.is_empty() {
+        return (counted, None);
+    }
+    let uncounted: usize = by_group.iter().map(|(_, n)| n).sum();
+    let groups: Vec<String> = by_group
+        .iter()
+        .map(|(g, n)| format!("{n} of group {}", g.to_lowercase()))
+        .collect();
+    let all: Vec<String> = fail_on
+        .iter()
+        .chain(by_group.iter().map(|(g, _)| g))
+        .map(|g| g.to_lowercase())
+        .collect();
+    let line = format!(
+        "{uncounted} failed check{} ({}): results, not faults: the paper's findings the data \
+         disagree with (validation/paper/README.md says which and why) or the seed check of \
+         the error bars (validation/seeds/README.md); reported, not counted in the exit code \
+         (--fail-on {} counts them)",
+        if uncounted == 1 { "" } else { "s" },
+        groups.join(", "),
+        all.join(",")
+    );
+    (counted, Some(line))
+}
+
+/// `run --out DIR` into a directory that holds other files and no run
+/// (no checkpoints, no config.toml) is refused: the run's files would be
+/// mixed with the user's, and its outputs overwrite theirs by name.
+fn refuse_foreign_directory(dir: &Path) -> Result<(), Report> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(()); // absent (created by the run) or unreadable (the run says)
+    };
+    let names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    let is_run = names
+        .iter()
+        .any(|n| n == "config.toml" || n == "checkpoints");
+    if names.is_empty() || is_run {
+        return Ok(());
+    }
+    let mut shown: Vec<&str> = names.iter().map(String::as_str).take(3).collect();
+    shown.sort_unstable();
+    Err(miette!(
+        help = "give a new or empty directory (or leave --out out: runs/NAME-NNN is made)",
+        "--out {} is not empty and holds no run ({}{}): the run's files (config.toml, \
+         timeseries.csv, summary.json, ...) would be written among them",
+        dir.display(),
+        shown.join(", "),
+        if names.len() > 3 { ", ..." } else { "" }
+    ))
+}
+
+/// `rodflow sweep FILE --dry-run | head`: when the reader of stdout has
+/// gone, stop quietly (exit 141, as a Unix tool killed by SIGPIPE) instead
+/// of panicking with a backtrace.
+fn quiet_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let text = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if text.starts_with("failed printing to stdout") && text.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
 }
 
 enum Failure {
@@ -339,10 +431,10 @@ fn summary_table(s: &crate::observe::summary_json::Summary) -> String {
     }
     for d in &w.drift {
         out.push_str(&format!(
-            "drift: {} {:.5} -> {:.5} ({:.1} standard errors)\n",
+            "drift: {} {} -> {} ({:.1} standard errors)\n",
             d.column,
-            d.first_half.get(),
-            d.second_half.get(),
+            crate::observe::summary::with_error(d.first_half.get(), d.first_half_stderr.get()),
+            crate::observe::summary::with_error(d.second_half.get(), d.second_half_stderr.get()),
             d.sigmas.get()
         ));
     }
@@ -422,19 +514,10 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                     .first()
                     .map_or(out.display().to_string(), |p| p.display().to_string())
             );
-            let counted = checks
-                .iter()
-                .filter(|c| {
-                    c.outcome == crate::validate::Outcome::Fail
-                        && fail_on.iter().any(|g| g.name() == c.group)
-                })
-                .count();
-            if counted < fail {
-                println!(
-                    "{} failed checks are in groups not named by --fail-on ({}): reported, not counted in the exit code",
-                    fail - counted,
-                    fail_on.iter().map(|g| g.name()).collect::<Vec<_>>().join(",")
-                );
+            let groups: Vec<&str> = fail_on.iter().map(|g| g.name()).collect();
+            let (counted, uncounted) = counted_failures(&checks, &groups);
+            if let Some(line) = uncounted {
+                println!("{line}");
             }
             if counted > 0 {
                 Err(Failure::Partial)
@@ -485,6 +568,9 @@ fn dispatch(command: Command) -> Result<(), Failure> {
                     },
                 )
             })?;
+            if let Some(dir) = &out {
+                refuse_foreign_directory(dir)?;
+            }
             let out =
                 out.unwrap_or_else(|| crate::io::run_dir::fresh(&PathBuf::from("runs"), &stem));
             let mut monitor = progress::Terminal::new(quiet);
@@ -525,7 +611,7 @@ fn dispatch(command: Command) -> Result<(), Failure> {
             only,
         } => {
             if dry_run {
-                return Ok(sweep::dry_run(&file, &only)?);
+                return Ok(sweep::dry_run(&file, &only, task, of)?);
             }
             let stale_after = sweep::stale_after(stale_after)?;
             if status {
@@ -883,4 +969,61 @@ pub fn write_snapshot(sim: &crate::Simulation, config: &Config, out: &Path) -> s
     w.sync()?;
     drop(w);
     std::fs::rename(&tmp, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::validate::{Check, Outcome, Reference, LAMMPS, PAPER};
+
+    fn check(group: &'static str, outcome: Outcome) -> Check {
+        Check {
+            group,
+            case: "c".into(),
+            quantity: "mu".into(),
+            value: 0.0,
+            error: 0.0,
+            reference: Reference::Range {
+                low: 0.0,
+                high: 1.0,
+            },
+            tolerance: 0.0,
+            outcome,
+            note: String::new(),
+        }
+    }
+
+    /// `validate`'s exit code counts the code's own checks by default; the
+    /// paper's failed findings are said to be results, with the flag that
+    /// would count them.
+    #[test]
+    fn failed_findings_are_reported_as_results() {
+        let checks = [
+            check(LAMMPS, Outcome::Pass),
+            check(PAPER, Outcome::Fail),
+            check(PAPER, Outcome::Fail),
+            check(crate::validate::seeds::SEEDS, Outcome::Fail),
+        ];
+        let default = [LAMMPS, crate::validate::LITERATURE];
+        let (counted, line) = counted_failures(&checks, &default);
+        assert_eq!(counted, 0);
+        let line = line.expect("a line for the uncounted failures");
+        assert!(
+            line.starts_with(
+                "3 failed checks (2 of group paper, 1 of group seeds): results, not faults"
+            ),
+            "{line}"
+        );
+        assert!(
+            line.ends_with("(--fail-on lammps,literature,paper,seeds counts them)"),
+            "{line}"
+        );
+        let (counted, line) = counted_failures(&checks, &[PAPER]);
+        assert_eq!(counted, 2);
+        assert!(line
+            .unwrap()
+            .starts_with("1 failed check (1 of group seeds): results"));
+        let (counted, line) = counted_failures(&checks[..1], &default);
+        assert_eq!((counted, line), (0, None));
+    }
 }

@@ -3,7 +3,7 @@
 
 use super::progress::hms;
 use crate::analysis::{fit_sweep, FitOptions};
-use crate::config::overrides::locate_path;
+use crate::config::overrides::{locate_key_path, locate_path};
 use crate::error::ConfigError;
 use crate::runner::Level;
 use crate::sweep::{self, Overview, SpecError, Status, SweepMonitor, SweepOptions, SweepSpec};
@@ -108,7 +108,12 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
         }
         SpecError::Value { path, message } => {
             let p: Vec<&str> = path.iter().map(String::as_str).collect();
-            at(message.clone(), locate_path(spec_text, &p), "here")
+            // An unknown key is blamed on its name, a bad value on the value.
+            if message.starts_with("unknown key") {
+                at(message.clone(), locate_key_path(spec_text, &p), "this key")
+            } else {
+                at(message.clone(), locate_path(spec_text, &p), "here")
+            }
         }
         SpecError::Run { run, error } => {
             let key = match error {
@@ -116,17 +121,31 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
                 ConfigError::Override { arg, .. } => {
                     arg.split_once('=').map(|(k, _)| k.trim().to_string())
                 }
-                ConfigError::Parse { .. } => None,
+                ConfigError::Parse { key, .. } => key.clone(),
+            };
+            // A `[sweep.vary]` value reaches the configuration as an
+            // override, but the user wrote no `--set`: say it in the file's
+            // terms (the message names the key).
+            let text = match error {
+                ConfigError::Override { message, .. } => format!("run {run}: {message}"),
+                _ => format!("run {run}: {error}"),
+            };
+            // An unknown key is blamed on its name, a bad value on the value.
+            let unknown = text.contains("unknown key");
+            let find = if unknown {
+                locate_key_path
+            } else {
+                locate_path
             };
             let span = key.and_then(|k| {
                 let parts: Vec<&str> = k.split('.').collect();
                 let mut vary = vec!["sweep", "vary"];
                 vary.extend(&parts);
-                locate_path(spec_text, &vary)
-                    .or_else(|| locate_path(spec_text, &["sweep", "vary", &k]))
-                    .or_else(|| locate_path(spec_text, &parts))
+                find(spec_text, &vary)
+                    .or_else(|| find(spec_text, &["sweep", "vary", &k]))
+                    .or_else(|| find(spec_text, &parts))
             });
-            at(format!("run {run}: {error}"), span, "this value")
+            at(text, span, if unknown { "this key" } else { "this value" })
         }
         SpecError::Io { .. } => at(e.to_string(), None, ""),
     }
@@ -163,14 +182,38 @@ fn describe_only(only: &[sweep::spec::Only]) -> String {
         .join(", ")
 }
 
-/// `rodflow sweep FILE --dry-run [--only KEY=VALUE]`: the runs and their
-/// estimated cost.
-pub fn dry_run(file: &Path, only: &[String]) -> Result<(), Report> {
+/// `rodflow sweep FILE --dry-run [--only KEY=VALUE] [--task K --of N]`:
+/// the runs (of the shard, as a worker with the same arguments would take
+/// them) and their estimated cost.
+pub fn dry_run(
+    file: &Path,
+    only: &[String],
+    task: Option<usize>,
+    of: Option<usize>,
+) -> Result<(), Report> {
     let (spec, runs, _, _) = read_spec(file)?;
     let only = parse_only(&spec, only)?;
+    let shard =
+        sweep::Shard::resolve(task, of, |v| std::env::var(v).ok()).map_err(|e| miette!("{e}"))?;
+    let costs: Vec<f64> = runs
+        .iter()
+        .map(|r| sweep::cost::estimated_seconds(&r.config))
+        .collect();
+    let mine = sweep::in_shard(&costs, shard.map(|(s, _)| s));
+    if let Some((s, from)) = shard {
+        println!(
+            "shard {} of {} (0-based, from {from}): {} of the {} runs",
+            s.task,
+            s.of,
+            mine.len(),
+            runs.len()
+        );
+    }
     let runs: Vec<_> = runs
         .into_iter()
-        .filter(|r| only.iter().all(|o| o.matches(r)))
+        .enumerate()
+        .filter(|(i, r)| mine.contains(i) && only.iter().all(|o| o.matches(r)))
+        .map(|(_, r)| r)
         .collect();
     let (mut total, mut seconds) = (0.0, 0.0);
     println!(
@@ -472,6 +515,19 @@ pub fn fit(dir: &Path, options: &FitOptions) -> Result<(), Report> {
 
 pub fn plot(dir: &Path, options: &FitOptions) -> Result<(), Report> {
     // A sweep has runs.csv; a run directory its time series.
+    if !dir.join("runs.csv").exists() && !dir.join("timeseries.csv").exists() {
+        return Err(miette!(
+            help = "`rodflow plot` takes a sweep directory (the --out of `rodflow sweep`, with \
+                    runs.csv) or a run directory (the --out of `rodflow run`, with timeseries.csv)",
+            "{} has neither runs.csv nor timeseries.csv: nothing to plot{}",
+            dir.display(),
+            if dir.exists() {
+                ""
+            } else {
+                " (it does not exist)"
+            }
+        ));
+    }
     let report = if !dir.join("runs.csv").exists() && dir.join("timeseries.csv").exists() {
         crate::plot::run::plot_run(dir)
     } else {

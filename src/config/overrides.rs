@@ -9,8 +9,8 @@ use serde::Deserialize;
 /// TOML value or else as a string) and validate.
 pub fn resolve(text: &str, sets: &[String]) -> Result<Config, ConfigError> {
     // Parse the file on its own first, so errors point at its lines.
-    let _: Config = toml::from_str(text).map_err(parse_error)?;
-    let file: toml::Table = toml::from_str(text).map_err(parse_error)?;
+    let _: Config = toml::from_str(text).map_err(|e| parse_error(text, e))?;
+    let file: toml::Table = toml::from_str(text).map_err(|e| parse_error(text, e))?;
     let mut table = file.clone();
     for set in sets {
         apply(&mut table, set)?;
@@ -55,9 +55,10 @@ fn blame(mut table: toml::Table, sets: &[String], error: toml::de::Error) -> Con
     for set in sets {
         if apply(&mut table, set).is_ok() {
             if let Err(e) = Config::deserialize(table.clone()) {
+                let key = set.split_once('=').map(|(k, _)| k.trim());
                 return ConfigError::Override {
                     arg: set.clone(),
-                    message: e.message().to_string(),
+                    message: explain(e.message(), key),
                 };
             }
         }
@@ -68,12 +69,97 @@ fn blame(mut table: toml::Table, sets: &[String], error: toml::de::Error) -> Con
     }
 }
 
-fn parse_error(e: toml::de::Error) -> ConfigError {
+fn parse_error(text: &str, e: toml::de::Error) -> ConfigError {
+    let key = e.span().and_then(|s| key_at(text, s.start));
+    let message = explain(e.message(), key.as_deref());
     ConfigError::Parse {
-        message: e.message().to_string(),
-        detail: e.to_string(),
+        detail: e.to_string().replace(e.message(), &message),
+        message,
         span: e.span(),
+        key,
     }
+}
+
+/// A deserialiser's message in the words of the configuration: the key
+/// named with its section, the type as a physicist writes it ("a whole
+/// number", not "usize"), the allowed range of the key (from
+/// [`super::keys::KEYS`]) and what was found instead.
+pub fn explain(message: &str, key: Option<&str>) -> String {
+    if let (Some(rest), Some(key)) = (message.strip_prefix("unknown field `"), key) {
+        if let Some((_, rest)) = rest.split_once('`') {
+            return format!("unknown key `{key}`{rest}");
+        }
+    }
+    let Some(rest) = message
+        .strip_prefix("invalid type: ")
+        .or_else(|| message.strip_prefix("invalid value: "))
+    else {
+        return message.to_string();
+    };
+    let Some((found, expected)) = rest.rsplit_once(", expected ") else {
+        return message.to_string();
+    };
+    let (wanted, numeric) = match expected {
+        "usize" | "u64" | "u32" | "u16" | "u8" => ("a whole number (0, 1, 2, ...)", true),
+        "isize" | "i64" | "i32" | "i16" | "i8" => ("an integer", true),
+        "f64" | "f32" => ("a number", true),
+        "a boolean" => ("true or false (no quotes)", false),
+        other => (other, false),
+    };
+    let quoted = |f: &str| -> Option<String> {
+        let inner = f.strip_prefix("string \"")?.strip_suffix('"')?;
+        Some(inner.to_string())
+    };
+    let found_words = match quoted(found) {
+        Some(inner) if inner.trim().is_empty() => "nothing (an empty value)".to_string(),
+        Some(inner) if numeric && inner.trim().parse::<f64>().is_ok() => {
+            format!("the string \"{inner}\" (write numbers without quotes)")
+        }
+        Some(inner) => format!("the string \"{inner}\""),
+        None => {
+            // `integer `-5``, `floating point `1.5``, `boolean `true``.
+            let value = found.split('`').nth(1).unwrap_or(found);
+            match found.split_once(' ').map(|(kind, _)| kind) {
+                Some("integer") | Some("floating") | Some("boolean") => value.to_string(),
+                _ => found.to_string(),
+            }
+        }
+    };
+    let allowed = key
+        .and_then(|k| super::keys::KEYS.iter().find(|x| x.dotted() == k))
+        .and_then(|k| k.range.as_ref())
+        .map(|r| r.allowed);
+    let named = key.map(|k| format!("`{k}` ")).unwrap_or_default();
+    match allowed {
+        Some(a) => format!("{named}must be {wanted}, allowed: {a}; found {found_words}"),
+        None => format!("{named}must be {wanted}; found {found_words}"),
+    }
+}
+
+/// The dotted key (`section.name`) whose name or value covers byte `at`
+/// of the TOML `text`, if any.
+pub fn key_at(text: &str, at: usize) -> Option<String> {
+    fn walk(table: &toml::de::DeTable, at: usize, prefix: &str) -> Option<String> {
+        for (k, v) in table.iter() {
+            let name = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
+            if let toml::de::DeValue::Table(t) = v.get_ref() {
+                if let Some(found) = walk(t, at, &name) {
+                    return Some(found);
+                }
+                continue;
+            }
+            if k.span().contains(&at) || v.span().contains(&at) {
+                return Some(name);
+            }
+        }
+        None
+    }
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    walk(doc.get_ref(), at, "")
 }
 
 /// Byte range of the value of `section.key` in the TOML `text`, if it is
@@ -86,6 +172,19 @@ pub fn locate(text: &str, key: &str) -> Option<std::ops::Range<usize>> {
 /// Byte range of the value at the table path `path` (table names, then
 /// the key; dotted keys and `[a.b]` headers are nested tables) of `text`.
 pub fn locate_path(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> {
+    find_path(text, path).map(|(_, value)| value)
+}
+
+/// Byte range of the key itself (not its value) at the table path `path`.
+pub fn locate_key_path(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> {
+    find_path(text, path).map(|(key, _)| key)
+}
+
+/// The spans of the key and of the value at `path`.
+fn find_path(
+    text: &str,
+    path: &[&str],
+) -> Option<(std::ops::Range<usize>, std::ops::Range<usize>)> {
     let doc = toml::de::DeTable::parse(text).ok()?;
     let mut table = doc.get_ref();
     let (last, init) = path.split_last()?;
@@ -96,8 +195,8 @@ pub fn locate_path(text: &str, path: &[&str]) -> Option<std::ops::Range<usize>> 
         };
         table = t;
     }
-    let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *last)?;
-    Some(value.span())
+    let (key, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *last)?;
+    Some((key.span(), value.span()))
 }
 
 fn apply(table: &mut toml::Table, set: &str) -> Result<(), ConfigError> {
@@ -199,6 +298,39 @@ mod tests {
         let r = locate(text, "run.strain").unwrap();
         assert_eq!(&text[r], "3.0");
         assert!(locate(text, "run.seed").is_none());
+    }
+
+    #[test]
+    fn type_errors_name_the_key_its_range_and_what_was_found() {
+        match resolve("[particles]\ncount = \"300\"\n", &[]).unwrap_err() {
+            ConfigError::Parse { message, key, .. } => {
+                assert_eq!(key.as_deref(), Some("particles.count"));
+                assert_eq!(
+                    message,
+                    "`particles.count` must be a whole number (0, 1, 2, ...), allowed: an \
+                     integer >= 2; found the string \"300\" (write numbers without quotes)"
+                );
+            }
+            e => panic!("{e}"),
+        }
+        let e = resolve("[particles]\ncount = -5\n", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("allowed: an integer >= 2; found -5"), "{e}");
+        assert!(!e.contains("usize"), "{e}");
+        let e = resolve("", &["run.strain=".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`run.strain` must be a number"), "{e}");
+        assert!(e.contains("found nothing"), "{e}");
+        assert!(!e.contains("f64"), "{e}");
+        match resolve("[particles]\ncuont = 3\n", &[]).unwrap_err() {
+            ConfigError::Parse { message, key, .. } => {
+                assert_eq!(key.as_deref(), Some("particles.cuont"));
+                assert!(message.starts_with("unknown key `particles.cuont`, expected one of"));
+            }
+            e => panic!("{e}"),
+        }
     }
 
     #[test]

@@ -61,11 +61,9 @@ pub struct PairView<'a> {
 }
 
 /// Below this many particles the step's arrays (~500 bytes per particle
-/// with the pair records) stay in the caches (the L2 of the development
-/// VM's Intel host), and fetching ahead only adds instructions
-/// (+4 % of the forces at N = 1e3; -1 to -2 % at 1e4; at 1e5 -7 to -28 %,
-/// the more the busier the host's memory). On its AMD EPYC host (1 MiB of
-/// L2, 32 MiB of L3) the hints were neutral at 1e4 too.
+/// with the pair records) stay in the caches, and fetching ahead only adds
+/// instructions; above it the hints pay (the measurements per host:
+/// BENCHMARKS.md, "Measurements behind the kernel's choices").
 pub const FETCH_AHEAD_FROM: usize = 8_192;
 
 /// Addresses of arrays only ever prefetched (never read or written
@@ -143,9 +141,9 @@ impl<'a> PairView<'a> {
     /// pair is found touching, the entries of its `j` that the law phase
     /// reads (`predicted`, velocities, mass) and those the caller adds the
     /// forces and torques to (`force`, `torque`: one entry per particle).
-    /// At N = 1e5 the additions to a partner far away in memory waited for
-    /// its lines (~11 % of the kernel's samples, `perf`). Hints only: no
-    /// value changes.
+    /// In large boxes the additions to a partner far away in memory wait for
+    /// its lines (BENCHMARKS.md, "Measurements behind the kernel's
+    /// choices"). Hints only: no value changes.
     pub fn fetch_ahead(
         mut self,
         on: bool,
@@ -182,7 +180,7 @@ impl<'a> PairView<'a> {
 
     /// [`Self::fetch_ahead`] for the pair records of a batch still to come
     /// (their stream missed the caches when it was read to fetch the
-    /// partners ahead, ~9 % of the kernel's samples at N = 1e5).
+    /// partners ahead; BENCHMARKS.md has the profile).
     #[inline(always)]
     fn fetch_records(&self, pairs: &[Pair]) {
         if self.ahead.is_some() {
@@ -567,8 +565,8 @@ fn release(pair: &mut Pair) -> f64 {
 /// Phase 2: the contact law of the touching pairs of the batch. `FULL`
 /// ([`Measure::Full`]) also writes the pairs' detail records and sums the
 /// whole virial and the powers; without it the compiler drops what only
-/// those need (the law's powers and elastic energy: -2 % of the kernel's
-/// instructions on the minimal steps).
+/// those need (the law's powers and elastic energy; what that saves is in
+/// BENCHMARKS.md).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn law_phase<L: ContactLaw, const FULL: bool>(

@@ -4,8 +4,12 @@
 //! `v_x = gamma_dot y`. The image of the box above (`n_y = +1`) is shifted by
 //! `+offset` in `x` and moves at `+gamma_dot L_y`; `offset` is the integral
 //! of `gamma_dot L_y dt` (mod `L_x`), accumulated because `L_y` changes under
-//! pressure control. This is the only place that knows about boundaries:
-//! [`LeesEdwardsBox::minimum_image`] and [`LeesEdwardsBox::wrap`].
+//! pressure control. The boundary rules live here:
+//! [`LeesEdwardsBox::minimum_image`] and [`LeesEdwardsBox::wrap`]; two hot
+//! loops use them in unrolled form and say so: the cell search
+//! (`neighbour/cells.rs`, each visited cell one image with its shift) and
+//! the position update (`integrate/translation.rs`, which wraps as it
+//! moves).
 
 use crate::lanes::{F4, M4, V4};
 use glam::DVec3;

@@ -163,6 +163,19 @@ pub fn list(run_dir: &Path) -> Vec<(u64, PathBuf)> {
     out
 }
 
+/// The format version of the newest checkpoint of `run_dir`, when it is
+/// newer than this program reads: the directory was written by a newer
+/// rodflow, and this one must leave it alone (a sweep worker of an older
+/// version would otherwise take its finished runs for broken ones).
+pub fn newer_format(run_dir: &Path) -> Option<u32> {
+    let (_, path) = list(run_dir).into_iter().next()?;
+    let mut head = [0u8; 12];
+    use std::io::Read;
+    std::fs::File::open(path).ok()?.read_exact(&mut head).ok()?;
+    let version = u32::from_le_bytes(head[8..12].try_into().expect("4 bytes"));
+    (&head[..8] == MAGIC && version > FORMAT_VERSION).then_some(version)
+}
+
 /// A checkpoint that was read.
 pub struct Loaded<T> {
     pub path: PathBuf,

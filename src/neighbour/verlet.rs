@@ -367,11 +367,6 @@ impl NeighbourList {
         }
         Ok(())
     }
-
-    /// Number of touching pairs after the last force evaluation.
-    pub fn contact_count(&self) -> usize {
-        self.pairs.state.iter().filter(|p| p.touching()).count()
-    }
 }
 
 /// Call `f(j)` for each `j` with `id_j > id_i` whose axis segment is within

@@ -219,6 +219,17 @@ pub struct DriftCheck {
     pub not_judged: Vec<&'static str>,
 }
 
+/// `mean +- err` with as many decimals as the error's two leading digits
+/// need (`0.001234 +- 0.000021`, not `0.0012 +- 2.1e-5`), so that two
+/// such values printed side by side show how far apart they are.
+pub fn with_error(mean: f64, err: f64) -> String {
+    if !(err.is_finite() && err > 0.0) {
+        return format!("{mean:.6}");
+    }
+    let decimals = (1 - err.log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{mean:.decimals$} +- {err:.decimals$}")
+}
+
 /// The columns of [`DRIFT_COLUMNS`] (for spheres without the orientation's)
 /// whose means over the two halves of `kept` differ by more than
 /// [`DRIFT_SIGMAS`] combined standard errors: the series still relaxes or
@@ -497,6 +508,14 @@ pub fn restate(dir: &std::path::Path) -> Result<Summary, crate::error::DataError
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn values_with_errors_get_the_digits_of_their_error() {
+        assert_eq!(with_error(0.00123456, 2.1e-5), "0.001235 +- 0.000021");
+        assert_eq!(with_error(0.5312, 0.0035), "0.5312 +- 0.0035");
+        assert_eq!(with_error(14.7, 0.82), "14.70 +- 0.82");
+        assert_eq!(with_error(1.0, f64::NAN), "1.000000");
+    }
 
     /// Rows whose `mu` follows `f(k)` plus a deterministic jitter.
     fn rows(n: usize, f: impl Fn(usize) -> f64) -> Vec<Row> {

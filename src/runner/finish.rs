@@ -51,11 +51,14 @@ pub fn summarise(
         monitor.message(
             Level::Drift,
             &format!(
-                "{} drifts within the steady window: {:.4} +- {:.2e} in its first half, \
-             {:.4} +- {:.2e} in its second ({:.1} standard errors apart); it wanders on times \
-             comparable to the run, so its error bar is too small: run longer \
-             (`rodflow resume DIR --set run.strain=...`) or compare seeds",
-                d.column, d.first.0, d.first.1, d.second.0, d.second.1, d.sigmas
+                "{} drifts within the steady window: {} in its first half, {} in its second \
+             ({:.1} standard errors apart); it wanders on times comparable to the run, so its \
+             error bar is too small: run longer (`rodflow resume DIR --set run.strain=...`) or \
+             compare seeds",
+                d.column,
+                summary::with_error(d.first.0, d.first.1),
+                summary::with_error(d.second.0, d.second.1),
+                d.sigmas
             ),
         );
     }

@@ -147,7 +147,7 @@ pub fn run_with(
             dir: out.to_path_buf(),
         });
     }
-    in_pool(config.run.threads, |threads| {
+    in_pool(pool_size(config.run.threads, monitor), |threads| {
         std::fs::create_dir_all(out)
             .map_err(RunError::io(format!("creating {}", out.display())))?;
         write_config(out, config)?;
@@ -175,6 +175,22 @@ fn describe(state: &RunState) -> String {
         Phase::Shearing => format!("shearing, strain {:.4}", state.sim.strain),
         Phase::Finished => format!("finished at strain {:.4}", state.sim.strain),
     }
+}
+
+/// `run.threads` (0: every core), at most the cores this process may use
+/// (more only slow the run: results do not depend on the count), with a
+/// warning when the request is cut.
+pub(crate) fn pool_size(requested: usize, monitor: &mut dyn Monitor) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if requested > cores {
+        monitor.warn(&format!(
+            "run.threads = {requested} is more than the {cores} cores this process may use: \
+             running on {cores} (results do not depend on the thread count; more threads than \
+             cores would only slow the run down)"
+        ));
+        return cores;
+    }
+    requested
 }
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce(usize) -> T + Send) -> T {

@@ -4,7 +4,9 @@
 //! loaded state brought in line with them, and the loop again.
 
 use super::state::{Phase, RunState, Schedule};
-use super::{announce, describe, drive, in_pool, read_run_config, run_with, write_config};
+use super::{
+    announce, describe, drive, in_pool, pool_size, read_run_config, run_with, write_config,
+};
 use super::{Monitor, Options, Outcome};
 use crate::config::{keys, overrides, Config};
 use crate::error::{ConfigError, RunError};
@@ -105,7 +107,7 @@ pub fn resume(
         .into());
     }
     let loaded_step = state.steps;
-    in_pool(config.run.threads, |threads| {
+    in_pool(pool_size(config.run.threads, monitor), |threads| {
         monitor.info(&format!(
             "resuming {} from {} (step {loaded_step}, {}){}",
             dir.display(),

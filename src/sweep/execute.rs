@@ -30,6 +30,20 @@ pub(super) fn attempt(cx: &Context, i: usize) -> Attempt {
     if settled(retry) {
         return Attempt::Settled;
     }
+    if let Some(version) = checkpoint::newer_format(&dir) {
+        // Written by a newer rodflow: its record may name a configuration
+        // this version hashes differently. Touch nothing.
+        cx.monitor.message(
+            &run.name,
+            Level::Warning,
+            &format!(
+                "its checkpoints are of format {version}, written by a newer rodflow (this one \
+                 reads {}): left as it is; run the sweep with that version",
+                checkpoint::FORMAT_VERSION
+            ),
+        );
+        return Attempt::Settled;
+    }
     let claim = match cx.claims.try_claim(&run.name, 0.0) {
         Ok(Some(c)) => c,
         Ok(None) => return Attempt::Held,

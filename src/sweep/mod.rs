@@ -301,7 +301,7 @@ fn selected(runs: &[PlannedRun], costs: &[f64], options: &SweepOptions) -> Vec<u
 
 /// The runs of this worker's shard (all without one), from the runs'
 /// estimated `costs`.
-fn in_shard(costs: &[f64], shard: Option<Shard>) -> Vec<usize> {
+pub fn in_shard(costs: &[f64], shard: Option<Shard>) -> Vec<usize> {
     match shard {
         None => (0..costs.len()).collect(),
         Some(s) => {

@@ -93,7 +93,12 @@ struct Hub<'a> {
     ranks: usize,
 }
 
-// The communicator is used from the driving thread only (`poll`).
+// SAFETY: `SimpleCommunicator` is not `Sync` because MPI calls from several
+// threads at once need MPI_THREAD_MULTIPLE. The `world` of a `Hub` is used
+// in `poll` only, and the sweep calls `poll` (and `finished`) from its
+// driving thread alone (`sweep::drive`); the run threads reach the hub
+// through `next` and `report`, which touch the `Mutex`ed queue and never the
+// communicator. So at most one thread ever calls MPI through it.
 unsafe impl Sync for Hub<'_> {}
 
 impl WorkSource for Hub<'_> {
@@ -152,6 +157,11 @@ struct Rank<'a> {
     changed: Condvar,
 }
 
+// SAFETY: as for `Hub`: the communicator is used in `exchange` only, which
+// `poll` and `finished` call, and the sweep calls those from its driving
+// thread alone; the run threads (`next`, `report`) only wait on and change
+// the `Mutex`/`Condvar` state. One thread calls MPI, and with the state's
+// lock held.
 unsafe impl Sync for Rank<'_> {}
 
 impl WorkSource for Rank<'_> {

@@ -116,11 +116,17 @@ impl StatusReport {
             let _ = writeln!(t, "running:");
             for r in running {
                 let c = r.claim.as_ref().expect("a running run has a claim");
+                // A run that has not reported progress yet is preparing (or
+                // was just claimed): no "0 %".
+                let done = if c.fraction > c.start_fraction || c.fraction > 0.0 {
+                    format!("{:>4.0}%", 100.0 * c.fraction)
+                } else {
+                    "starting".to_string()
+                };
                 let _ = writeln!(
                     t,
-                    "  {:<36} {:>4.0}%  on {} (pid {}), for {}, heartbeat {:.0} s ago",
+                    "  {:<36} {done:>8}  on {} (pid {}), for {}, heartbeat {:.0} s ago",
                     r.name,
-                    100.0 * c.fraction,
                     c.host,
                     c.pid,
                     hms(now - c.since),
@@ -149,23 +155,84 @@ impl StatusReport {
                 interrupted.join(", ")
             );
         }
-        let _ = write!(t, "work left: {} on one core (estimated); ", hms(self.left));
-        if self.workers == 0 {
-            let _ = writeln!(
+        // One time left: the measured pace where there is one, else the
+        // cost model's estimate, and which of the two it is.
+        let model = format!(
+            "{} of one core at the rates measured on the development machine",
+            hms(self.left)
+        );
+        let stale = self.stale_after.as_secs();
+        let plural = if self.workers == 1 { "" } else { "s" };
+        let _ = if self.left <= 0.0 {
+            writeln!(t, "no work left")
+        } else if self.workers == 0 {
+            writeln!(
                 t,
-                "no worker is active (claims stale after {} s)",
-                self.stale_after.as_secs()
-            );
-        } else {
-            let _ = writeln!(
+                "work left: {model}; no worker is active (claims stale after {stale} s)"
+            )
+        } else if self.eta.is_finite() {
+            writeln!(
                 t,
-                "about {} at the pace of the {} active worker{} (claims stale after {} s)",
+                "time left: about {} at the pace of the {} active worker{plural} (the cost \
+                 model's estimate: {model}; claims stale after {stale} s)",
                 hms(self.eta),
                 self.workers,
-                if self.workers == 1 { "" } else { "s" },
-                self.stale_after.as_secs()
-            );
-        }
+            )
+        } else {
+            writeln!(
+                t,
+                "work left: {model}; the pace of the {} active worker{plural} is not known \
+                 until a run reports progress (claims stale after {stale} s)",
+                self.workers,
+            )
+        };
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(fraction: f64, eta: f64) -> StatusReport {
+        let now = claim::now();
+        StatusReport {
+            runs: vec![RunStatus {
+                name: "a".into(),
+                status: Status::Running,
+                error: None,
+                claim: Some(ClaimRecord {
+                    worker: "w".into(),
+                    host: "h".into(),
+                    pid: 1,
+                    generation: 0,
+                    since: now - 8.0,
+                    heartbeat: now,
+                    start_fraction: 0.0,
+                    fraction,
+                    released: None,
+                }),
+                estimated_seconds: 100.0,
+            }],
+            left: 100.0 * (1.0 - fraction),
+            eta,
+            workers: 1,
+            stale_after: Duration::from_secs(120),
+        }
+    }
+
+    #[test]
+    fn one_time_left_and_no_question_marks() {
+        let t = report(0.0, f64::NAN).render(Path::new("d"));
+        assert!(t.contains("starting"), "{t}");
+        assert!(!t.contains('?') && !t.contains(" 0%"), "{t}");
+        assert!(t.contains("not known until a run reports progress"), "{t}");
+        let t = report(0.5, 3600.0).render(Path::new("d"));
+        assert!(t.contains("time left: about 1:00:00 at the pace"), "{t}");
+        assert!(
+            t.contains("the cost model's estimate: 0:00:50 of one core"),
+            "{t}"
+        );
+        assert!(t.contains("50%"), "{t}");
     }
 }

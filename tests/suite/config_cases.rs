@@ -148,6 +148,15 @@ fn the_bad_one_of_several_overrides_is_pointed_at() {
     assert!(e.contains("bad --set `contact.friction=abc`"), "{e}");
     assert!(!e.contains("run.strain=3 contact.friction"), "{e}");
     assert!(e.contains("here"), "{e}");
+    // An empty value: the key, the type in words and the range, no Rust type.
+    let e = flat(&rodflow(&["run", "--set", "run.strain="]));
+    assert!(
+        e.contains(
+            "`run.strain` must be a number, allowed: a finite positive number; found nothing"
+        ),
+        "{e}"
+    );
+    assert!(!e.contains("f64"), "{e}");
     let e = rodflow(&["run", "--set", "particles.count=99999999999999999999"]);
     assert!(flat(&e).contains("too large for an integer"), "{e}");
     let e = rodflow(&["resume", "no/such/run"]);

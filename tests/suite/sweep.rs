@@ -388,9 +388,15 @@ fn bad_sweep_files_point_at_the_value() {
             "bad.toml:5:",
         ),
         (
+            // No --set was written: the message speaks of the key.
             "[sweep]\n[sweep.vary]\ncontact.frction = [0.1]\n",
-            "frction",
-            "bad.toml:3:",
+            "run frction0.1: unknown key `contact.frction`",
+            "bad.toml:3:9]",
+        ),
+        (
+            "[sweep]\njobz = 1\n[sweep.vary]\ncontact.friction = [0.1]\n",
+            "unknown key `sweep.jobz`",
+            "bad.toml:2:1]",
         ),
         ("[particles]\ncount = 100\n", "needs a [sweep] table", ""),
     ];
@@ -406,6 +412,7 @@ fn bad_sweep_files_point_at_the_value() {
         assert_eq!(o.status.code(), Some(1), "{spec}: {t}");
         assert!(t.contains(message), "{spec}: expected `{message}` in\n{t}");
         assert!(t.contains(place), "{spec}: expected `{place}` in\n{t}");
+        assert!(!t.contains("bad --set"), "{spec}: {t}");
         assert!(!t.contains("panicked"), "{t}");
         assert!(!tmp.path().join("o").exists(), "{spec}: wrote outputs");
     }
@@ -504,6 +511,54 @@ fn finished_runs_of_an_older_version_stay_done() {
         std::fs::read_to_string(out.join("runs.csv")).unwrap(),
         index
     );
+}
+
+/// A run directory whose checkpoints a newer rodflow wrote (a format this
+/// version does not read) is left as it is: not resumed, not recorded as
+/// failed (an older worker on a shared directory would otherwise mark a
+/// newer version's finished runs failed).
+#[test]
+fn runs_of_a_newer_version_are_left_alone() {
+    let tmp = temp();
+    let one = SPEC.replace(
+        "particles.aspect_ratio = [1.0, 2.0]\ncontact.friction = [0.1, 1.0]\nshear.inertial_number = [0.1, 0.2, 0.3]",
+        "shear.inertial_number = [0.1]",
+    );
+    let spec = write_spec(tmp.path(), "one.toml", &one);
+    let out = tmp.path().join("s");
+    assert!(sweep(&spec, &out).status.success());
+    let dir = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    // The record of another configuration hash, and a checkpoint of a
+    // future format.
+    let record = std::fs::read_to_string(dir.join("sweep_status.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&record).unwrap();
+    let changed = record.replace(v["config_hash"].as_str().unwrap(), "0123456789abcdef");
+    std::fs::write(dir.join("sweep_status.json"), &changed).unwrap();
+    // ... and a configuration with a key this version does not know.
+    let config =
+        std::fs::read_to_string(dir.join("config.toml")).unwrap() + "\n[future]\nkey = 1\n";
+    std::fs::write(dir.join("config.toml"), &config).unwrap();
+    let (_, newest) = rodflow::io::checkpoint::list(&dir)
+        .into_iter()
+        .next()
+        .unwrap();
+    let mut bytes = std::fs::read(&newest).unwrap();
+    bytes[8..12].copy_from_slice(&(rodflow::io::checkpoint::FORMAT_VERSION + 1).to_le_bytes());
+    std::fs::write(&newest, &bytes).unwrap();
+    let o = sweep(&spec, &out);
+    let t = text(&o);
+    assert!(t.contains("written by a newer rodflow"), "{t}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("sweep_status.json")).unwrap(),
+        changed
+    );
+    assert_eq!(std::fs::read(&newest).unwrap(), bytes);
+    assert!(!t.contains("failed:"), "{t}");
 }
 
 // ---------------------------------------------------------------------------
