@@ -43,14 +43,19 @@ fn line(o: &Overview) -> String {
     } else {
         String::new()
     };
+    // Until a run has reported its pace there is no time to show.
+    let left = if o.remaining.is_finite() && o.remaining >= 0.0 {
+        format!("{} left", hms(o.remaining))
+    } else {
+        "time left not yet measured".to_string()
+    };
     format!(
-        "{}/{} done, {} failed, running {} [{}]{elsewhere}, {} left ({} jobs x {} threads)",
+        "{}/{} done, {} failed, running {} [{}]{elsewhere}, {left} ({} jobs x {} threads)",
         o.done,
         o.total,
         o.failed,
         o.running.len(),
         running.join(", "),
-        hms(o.remaining),
         o.jobs,
         o.threads_per_run
     )

@@ -72,7 +72,7 @@ pub fn tolerance_text(c: &Check) -> String {
             super::SIGMAS,
             number(100.0 * c.tolerance, 1)
         ),
-        Reference::Range { .. } if c.error == 0.0 => "inside the range".into(),
+        Reference::Range { .. } if c.error == 0.0 => "must lie in range".into(),
         Reference::Range { .. } => format!("in range or {} sigma", super::RANGE_SIGMAS),
         Reference::Claim => "-".into(),
     }
