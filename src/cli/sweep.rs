@@ -146,8 +146,18 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
                 let parts: Vec<&str> = k.split('.').collect();
                 let mut vary = vec!["sweep", "vary"];
                 vary.extend(&parts);
+                // A `[[sweep.where]]` entry's setting, else the file's own.
+                let in_where = || {
+                    (0..64).find_map(|i| {
+                        let i = i.to_string();
+                        let mut path = vec!["sweep", "where", i.as_str()];
+                        path.extend(&parts);
+                        find(spec_text, &path)
+                    })
+                };
                 find(spec_text, &vary)
                     .or_else(|| find(spec_text, &["sweep", "vary", &k]))
+                    .or_else(in_where)
                     .or_else(|| find(spec_text, &parts))
             });
             at(text, span, if unknown { "this key" } else { "this value" })

@@ -188,9 +188,20 @@ fn find_path(
     let doc = toml::de::DeTable::parse(text).ok()?;
     let mut table = doc.get_ref();
     let (last, init) = path.split_last()?;
-    for name in init {
+    let mut names = init.iter();
+    while let Some(name) = names.next() {
         let (_, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == *name)?;
-        let toml::de::DeValue::Table(t) = value.get_ref() else {
+        let mut value = value.get_ref();
+        // An array of tables (`[[a.b]]`): the next name is the index.
+        if let toml::de::DeValue::Array(items) = value {
+            let Some(index) = names.next() else {
+                // The path ends at an entry: its whole table.
+                let item = items.get(last.parse::<usize>().ok()?)?;
+                return Some((item.span(), item.span()));
+            };
+            value = items.get(index.parse::<usize>().ok()?)?.get_ref();
+        }
+        let toml::de::DeValue::Table(t) = value else {
             return None;
         };
         table = t;

@@ -15,9 +15,19 @@
 //!
 //! [particles]                 # fixed for every run, as in a run config
 //! count = 300
+//!
+//! [[sweep.where]]             # settings for some runs only (repeatable)
+//! when = { particles.aspect_ratio = [2.0] }   # varied keys, the values matched
+//! run.max_strain = 30.0       # then section.key = value, as in a run config
 //! ```
 //!
-//! Range values are rounded to 4 significant digits (`1e-3, 3.162e-3, ...`).
+//! A `[[sweep.where]]` entry applies to the runs whose varied values match
+//! every key of its `when` (a value or a list of values), after the
+//! sweep file's own sections and before the varied values; the runs it
+//! does not match keep the configuration (and so the hash, and a finished
+//! run its `done`) they have without it. Later entries win over earlier
+//! ones. Range values are rounded to 4 significant digits
+//! (`1e-3, 3.162e-3, ...`).
 
 use crate::config::{overrides, Config};
 use crate::error::ConfigError;
@@ -63,11 +73,32 @@ pub struct SweepSpec {
     /// `section.key=value` fixed by the sweep file's own sections.
     pub fixed: Vec<String>,
     pub axes: Vec<Axis>,
+    /// `[[sweep.where]]`: settings for the runs that match.
+    pub wheres: Vec<Where>,
     /// Concurrent runs (0: cores / threads_per_run).
     pub jobs: usize,
     pub threads_per_run: usize,
     /// Which runs each worker starts first.
     pub order: Order,
+}
+
+/// One `[[sweep.where]]` entry: the `section.key=value` settings of the
+/// runs whose varied values match `when`.
+#[derive(Clone, Debug)]
+pub struct Where {
+    /// Varied key and the values it must take (any of them), every key.
+    pub when: Vec<(String, Vec<toml::Value>)>,
+    pub sets: Vec<String>,
+}
+
+impl Where {
+    fn matches(&self, params: &[(String, toml::Value)]) -> bool {
+        self.when.iter().all(|(key, values)| {
+            params
+                .iter()
+                .any(|(k, v)| k == key && values.iter().any(|w| same_value(v, w)))
+        })
+    }
 }
 
 /// `sweep.order`: the order in which a worker takes its runs, by estimated
@@ -202,12 +233,14 @@ impl SweepSpec {
             ));
         };
         for key in sweep.keys() {
-            if !["base", "jobs", "threads_per_run", "order", "vary"].contains(&key.as_str()) {
+            if !["base", "jobs", "threads_per_run", "order", "vary", "where"]
+                .contains(&key.as_str())
+            {
                 return Err(value_error(
                     &["sweep", key],
                     format!(
                         "unknown key `sweep.{key}`: allowed are base, jobs, threads_per_run, \
-                         order, vary"
+                         order, vary, where"
                     ),
                 ));
             }
@@ -295,6 +328,21 @@ impl SweepSpec {
                 "[sweep.vary] lists no key to vary".into(),
             ));
         }
+        let wheres =
+            match sweep.get("where") {
+                None => Vec::new(),
+                Some(toml::Value::Array(entries)) => entries
+                    .iter()
+                    .enumerate()
+                    .map(|(i, entry)| parse_where(i, entry, &axes))
+                    .collect::<Result<_, _>>()?,
+                Some(_) => return Err(value_error(
+                    &["sweep", "where"],
+                    "`sweep.where` must be written as [[sweep.where]] tables, each with `when` \
+                     and the settings of the runs it matches"
+                        .into(),
+                )),
+            };
         Ok(Self {
             text: text.to_string(),
             name: name.to_string(),
@@ -302,6 +350,7 @@ impl SweepSpec {
             base_name,
             fixed,
             axes,
+            wheres,
             jobs,
             threads_per_run,
             order,
@@ -331,6 +380,9 @@ impl SweepSpec {
                 .collect::<Vec<_>>()
                 .join("_");
             let mut sets = self.fixed.clone();
+            for w in self.wheres.iter().filter(|w| w.matches(&params)) {
+                sets.extend(w.sets.iter().cloned());
+            }
             sets.extend(params.iter().map(|(k, v)| format!("{k}={v}")));
             let config =
                 overrides::resolve(&self.base_text, &sets).map_err(|error| SpecError::Run {
@@ -406,6 +458,123 @@ fn collect_axes(table: &toml::Table, prefix: &str, axes: &mut Vec<Axis>) -> Resu
         axes.push(Axis { key, values });
     }
     Ok(())
+}
+
+/// Entry `i` of `[[sweep.where]]`, checked against the varied `axes`.
+fn parse_where(i: usize, entry: &toml::Value, axes: &[Axis]) -> Result<Where, SpecError> {
+    let index = i.to_string();
+    let error = |tail: &[&str], message: String| {
+        let mut path = vec!["sweep".to_string(), "where".to_string(), index.clone()];
+        path.extend(tail.iter().map(|s| s.to_string()));
+        SpecError::Value { path, message }
+    };
+    let n = i + 1;
+    let toml::Value::Table(entry) = entry else {
+        return Err(error(
+            &[],
+            format!("[[sweep.where]] entry {n} must be a table"),
+        ));
+    };
+    let Some(toml::Value::Table(when_table)) = entry.get("when") else {
+        return Err(error(
+            &[],
+            format!(
+                "[[sweep.where]] entry {n} needs `when`, the varied values it applies to, e.g. \
+                 when = {{ particles.aspect_ratio = [2.5, 3.0] }}"
+            ),
+        ));
+    };
+    let mut when = Vec::new();
+    let mut flat = Vec::new();
+    flatten(when_table, "", &mut flat);
+    for (key, value) in flat {
+        let tail: Vec<&str> = std::iter::once("when").chain(key.split('.')).collect();
+        let Some(axis) = axes.iter().find(|a| a.key == key) else {
+            let varied: Vec<&str> = axes.iter().map(|a| a.key.as_str()).collect();
+            return Err(error(
+                &tail,
+                format!(
+                    "unknown key `{key}` in [[sweep.where]] entry {n}'s `when`: it matches varied \
+                     keys only ({})",
+                    varied.join(", ")
+                ),
+            ));
+        };
+        let values = match value {
+            toml::Value::Array(v) => v.clone(),
+            v => vec![v.clone()],
+        };
+        if let Some(v) = values
+            .iter()
+            .find(|v| !axis.values.iter().any(|a| same_value(a, v)))
+        {
+            let taken: Vec<String> = axis.values.iter().map(|v| v.to_string()).collect();
+            return Err(error(
+                &tail,
+                format!(
+                    "[[sweep.where]] entry {n}: `{key}` = {v} is none of the values it takes in \
+                     this sweep ({}); such an entry would match no run",
+                    taken.join(", ")
+                ),
+            ));
+        }
+        when.push((key, values));
+    }
+    if when.is_empty() {
+        return Err(error(
+            &["when"],
+            format!("[[sweep.where]] entry {n}: `when` names no varied key"),
+        ));
+    }
+    let mut sets = Vec::new();
+    for (section, value) in entry.iter().filter(|(k, _)| *k != "when") {
+        let toml::Value::Table(keys) = value else {
+            return Err(error(
+                &[section],
+                format!(
+                    "[[sweep.where]] entry {n}: `{section}` must be a section.key setting, e.g. \
+                     run.max_strain = 30.0"
+                ),
+            ));
+        };
+        for (key, v) in keys {
+            let full = format!("{section}.{key}");
+            if axes.iter().any(|a| a.key == full) {
+                return Err(error(
+                    &[section, key],
+                    format!(
+                        "[[sweep.where]] entry {n} sets `{full}`, which [sweep.vary] varies: the \
+                         varied value would win"
+                    ),
+                ));
+            }
+            sets.push(format!("{full}={v}"));
+        }
+    }
+    if sets.is_empty() {
+        return Err(error(
+            &[],
+            format!(
+                "[[sweep.where]] entry {n} sets nothing (write section.key = value after `when`)"
+            ),
+        ));
+    }
+    Ok(Where { when, sets })
+}
+
+/// The leaves of nested tables as `(dotted key, value)`.
+fn flatten(table: &toml::Table, prefix: &str, out: &mut Vec<(String, toml::Value)>) {
+    for (k, v) in table {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(t) => flatten(t, &key, out),
+            v => out.push((key, v.clone())),
+        }
+    }
 }
 
 /// `{ from, to, count, log }` as a list of values.
@@ -524,6 +693,96 @@ strain = 2.0
         assert_eq!(runs[2].config.shear.inertial_number, 0.1);
         assert_eq!(runs[3].config.contact.friction, 1.0);
         assert_eq!(runs[3].config.shear.inertial_number, 0.001);
+    }
+
+    #[test]
+    fn where_entries_set_the_runs_they_match_only() {
+        let spec = format!(
+            "{SPEC}
+[[sweep.where]]
+when = {{ contact.friction = 1.0 }}
+run.max_strain = 30.0
+[[sweep.where]]
+when = {{ contact.friction = [1.0], shear.inertial_number = [0.1, 0.01] }}
+run.max_overlap = 0.3
+run.max_strain = 25.0
+"
+        );
+        let plain = SweepSpec::parse(SPEC, "s.toml", Path::new("."))
+            .unwrap()
+            .plan()
+            .unwrap();
+        let runs = SweepSpec::parse(&spec, "s.toml", Path::new("."))
+            .unwrap()
+            .plan()
+            .unwrap();
+        for (r, p) in runs.iter().zip(&plain) {
+            assert_eq!(r.name, p.name);
+            let c = &r.config;
+            match (c.contact.friction, c.shear.inertial_number) {
+                (f, i) if f == 1.0 && i >= 0.01 => {
+                    assert_eq!(
+                        (c.run.max_strain, c.run.max_overlap),
+                        (25.0, 0.3),
+                        "{}",
+                        r.name
+                    )
+                }
+                (f, _) if f == 1.0 => {
+                    assert_eq!(c.run.max_strain, 30.0, "{}", r.name);
+                    assert_eq!(c.run.max_overlap, p.config.run.max_overlap);
+                }
+                // Unmatched runs: the very configuration (and hash) they
+                // have without the entries.
+                _ => assert_eq!(
+                    crate::sweep::disk::hash_of(c),
+                    crate::sweep::disk::hash_of(&p.config),
+                    "{}",
+                    r.name
+                ),
+            }
+        }
+    }
+
+    #[test]
+    fn bad_where_entries_say_what_is_wrong() {
+        let err = |entry: &str| {
+            SweepSpec::parse(&format!("{SPEC}\n{entry}"), "s.toml", Path::new("."))
+                .and_then(|s| s.plan().map(|_| s))
+                .unwrap_err()
+                .to_string()
+        };
+        let cases = [
+            ("[[sweep.where]]\nrun.max_strain = 3.0", "needs `when`"),
+            (
+                "[[sweep.where]]\nwhen = { particles.count = 3 }\nrun.max_strain = 3.0",
+                "it matches varied keys only",
+            ),
+            (
+                "[[sweep.where]]\nwhen = { contact.friction = 0.7 }\nrun.max_strain = 3.0",
+                "would match no run",
+            ),
+            (
+                "[[sweep.where]]\nwhen = { contact.friction = 1.0 }\ncontact.friction = 2.0",
+                "which [sweep.vary] varies",
+            ),
+            (
+                "[[sweep.where]]\nwhen = { contact.friction = 1.0 }",
+                "sets nothing",
+            ),
+            (
+                "[[sweep.where]]\nwhen = { contact.friction = 1.0 }\nparticles.count = 0",
+                "run alpha2_mup1_I0.001: `particles.count` = 0 is out of range",
+            ),
+            (
+                "[[sweep.where]]\nwhen = { contact.friction = 1.0 }\nrun.max_strian = 30.0",
+                "unknown key `run.max_strian`",
+            ),
+        ];
+        for (entry, message) in cases {
+            let e = err(entry);
+            assert!(e.contains(message), "{entry}: {e}");
+        }
     }
 
     #[test]

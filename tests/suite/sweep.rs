@@ -398,6 +398,16 @@ fn bad_sweep_files_point_at_the_value() {
             "unknown key `sweep.jobz`",
             "bad.toml:2:1]",
         ),
+        (
+            "[sweep]\n[sweep.vary]\ncontact.friction = [0.1]\n[[sweep.where]]\nwhen = { contact.friction = 0.7 }\nrun.max_strain = 3.0\n",
+            "would match no run",
+            "bad.toml:5:",
+        ),
+        (
+            "[sweep]\n[sweep.vary]\ncontact.friction = [0.1]\n[[sweep.where]]\nwhen = { contact.friction = 0.1 }\nrun.max_strian = 3.0\n",
+            "unknown key `run.max_strian`",
+            "bad.toml:6:5]",
+        ),
         ("[particles]\ncount = 100\n", "needs a [sweep] table", ""),
     ];
     for (spec, message, place) in cases {
