@@ -973,13 +973,14 @@ impl Simulation {
                 p.axis()[j],
                 p.half_length()[j],
             );
-            let sep = dr + cp.s * p.axis()[i] - cp.t * p.axis()[j];
-            let dist = sep.length();
-            let n = if dist > 0.0 {
-                sep / dist
-            } else {
-                glam::DVec3::ZERO
-            };
+            let sep = cp.separation(dr, p.axis()[i], p.axis()[j]);
+            // The kernel's normal (a perpendicular one where axes cross).
+            let (n, dist) = rodflow::geometry::contact_normal(
+                sep,
+                p.radius()[i] + p.radius()[j],
+                p.axis()[i],
+                p.axis()[j],
+            );
             let f_n = detail.force.dot(n) * n;
             pairs.push([i as u32, j as u32]);
             ids.push([p.id()[i], p.id()[j]]);

@@ -29,7 +29,7 @@
 use super::forces::{ContactSums, Predicted};
 use super::law::{ContactLanes, ContactLaw};
 use crate::domain::LeesEdwardsBox;
-use crate::geometry::segment::closest_points4;
+use crate::geometry::segment::{closest_points4, degenerate_normal};
 use crate::lanes::{map, F4, M4, V4, W};
 use crate::neighbour::pair::{Pair, PairDetail, SLIDING, TOUCHING};
 use crate::particles::Particles;
@@ -690,15 +690,4 @@ fn degenerate_normals(p: &PairView, i: Checked, j: Checked, degenerate: M4, norm
             normal.lane(k)
         }
     })
-}
-
-/// The normal of a pair whose axes intersect (distance ~0): any direction
-/// normal to both axes.
-fn degenerate_normal(ei: DVec3, ej: DVec3) -> DVec3 {
-    let c = ei.cross(ej);
-    if c.length_squared() > 1e-24 {
-        c.normalize()
-    } else {
-        ei.any_orthonormal_vector()
-    }
 }

@@ -2,4 +2,4 @@
 
 pub mod segment;
 
-pub use segment::{closest_points, ClosestPoints};
+pub use segment::{closest_points, contact_normal, ClosestPoints};

@@ -138,10 +138,50 @@ impl ClosestPoints {
     }
 }
 
+/// The contact normal of two spherocylinders from the separation `sep`
+/// of their closest points (pointing from 2 to 1) and the sum of their
+/// radii `reach`, with the distance `|sep|`: the rule the force kernel
+/// applies lane by lane. Where the axes intersect (`|sep|` at most `1e-12`
+/// of `reach`) the direction of `sep` is noise, and the normal is
+/// [`degenerate_normal`] instead.
+#[inline]
+pub fn contact_normal(sep: DVec3, reach: f64, e1: DVec3, e2: DVec3) -> (DVec3, f64) {
+    let dist = sep.length_squared().sqrt();
+    if dist > 1e-12 * reach {
+        (sep / dist, dist)
+    } else {
+        (degenerate_normal(e1, e2), dist)
+    }
+}
+
+/// The normal of a pair whose axes intersect (distance ~0): any direction
+/// normal to both axes.
+pub fn degenerate_normal(e1: DVec3, e2: DVec3) -> DVec3 {
+    let c = e1.cross(e2);
+    if c.length_squared() > 1e-24 {
+        c.normalize()
+    } else {
+        e1.any_orthonormal_vector()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn the_normal_of_intersecting_axes_is_normal_to_both() {
+        let (e1, e2) = (DVec3::X, DVec3::Y);
+        let (n, d) = contact_normal(DVec3::ZERO, 1.0, e1, e2);
+        assert_eq!(d, 0.0);
+        assert!((n.length() - 1.0).abs() < 1e-15 && n.dot(e1) == 0.0 && n.dot(e2) == 0.0);
+        // Parallel axes through each other: still a unit normal to the axis.
+        let (n, _) = contact_normal(DVec3::ZERO, 1.0, e1, e1);
+        assert!((n.length() - 1.0).abs() < 1e-15 && n.dot(e1).abs() < 1e-15);
+        let sep = DVec3::new(0.0, 0.3, 0.4);
+        assert_eq!(contact_normal(sep, 1.0, e1, e2), (sep / 0.5, 0.5));
+    }
 
     proptest! {
         #[test]

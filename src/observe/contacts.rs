@@ -10,7 +10,7 @@
 //!   `zeta = |F_t| / (mu_p |F_n|)` over contacts (`F_n` along the contact
 //!   normal, recomputed from the geometry of the last force evaluation).
 
-use crate::geometry::closest_points;
+use crate::geometry::{closest_points, contact_normal};
 use crate::sim::Simulation;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -78,15 +78,13 @@ pub fn contact_stats(sim: &Simulation) -> ContactStats {
             let (dr, _) = sim.domain.minimum_image(p.pos[i] - p.pos[j]);
             let cp = closest_points(dr, p.axis[i], p.half_length[i], p.axis[j], p.half_length[j]);
             let sep = cp.separation(dr, p.axis[i], p.axis[j]);
-            let len = sep.length();
-            if len > 0.0 {
-                let normal = sep / len;
-                let fn_ = detail.force.dot(normal);
-                if fn_ > 0.0 {
-                    let ft = (detail.force - fn_ * normal).length();
-                    zeta_sum += ft / (mu * fn_);
-                    zeta_n += 1;
-                }
+            let reach = p.radius[i] + p.radius[j];
+            let (normal, _) = contact_normal(sep, reach, p.axis[i], p.axis[j]);
+            let fn_ = detail.force.dot(normal);
+            if fn_ > 0.0 {
+                let ft = (detail.force - fn_ * normal).length();
+                zeta_sum += ft / (mu * fn_);
+                zeta_n += 1;
             }
         }
     }
