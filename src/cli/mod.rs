@@ -355,8 +355,9 @@ fn refuse_foreign_directory(dir: &Path) -> Result<(), Report> {
     if names.is_empty() || is_run {
         return Ok(());
     }
-    let mut shown: Vec<&str> = names.iter().map(String::as_str).take(3).collect();
+    let mut shown: Vec<&str> = names.iter().map(String::as_str).collect();
     shown.sort_unstable();
+    shown.truncate(3);
     Err(miette!(
         help = "give a new or empty directory (or leave --out out: runs/NAME-NNN is made)",
         "--out {} is not empty and holds no run ({}{}): the run's files (config.toml, \

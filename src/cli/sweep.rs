@@ -148,12 +148,16 @@ fn spec_report(e: &SpecError, spec_text: &str, name: &str) -> Report {
                 vary.extend(&parts);
                 // A `[[sweep.where]]` entry's setting, else the file's own.
                 let in_where = || {
-                    (0..64).find_map(|i| {
-                        let i = i.to_string();
-                        let mut path = vec!["sweep", "where", i.as_str()];
-                        path.extend(&parts);
-                        find(spec_text, &path)
-                    })
+                    (0..)
+                        .map(|i: usize| i.to_string())
+                        .take_while(|i| {
+                            locate_path(spec_text, &["sweep", "where", i.as_str()]).is_some()
+                        })
+                        .find_map(|i| {
+                            let mut path = vec!["sweep", "where", i.as_str()];
+                            path.extend(&parts);
+                            find(spec_text, &path)
+                        })
                 };
                 find(spec_text, &vary)
                     .or_else(|| find(spec_text, &["sweep", "vary", &k]))

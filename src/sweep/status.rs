@@ -118,7 +118,7 @@ impl StatusReport {
                 let c = r.claim.as_ref().expect("a running run has a claim");
                 // A run that has not reported progress yet is preparing (or
                 // was just claimed): no "0 %".
-                let done = if c.fraction > c.start_fraction || c.fraction > 0.0 {
+                let done = if c.fraction > 0.0 {
                     format!("{:>4.0}%", 100.0 * c.fraction)
                 } else {
                     "starting".to_string()

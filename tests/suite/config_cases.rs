@@ -273,3 +273,41 @@ fn the_closing_line_has_error_bars() {
     );
     assert!(e.contains("figures in"), "{e}");
 }
+
+/// `run --out` into a directory of other files is refused before anything
+/// is written; `plot` on a directory that is neither a sweep nor a run
+/// says what it looked for.
+#[test]
+fn wrong_directories_are_refused_with_what_was_expected() {
+    let tmp = tempfile::tempdir().unwrap();
+    let notes = tmp.path().join("notes");
+    std::fs::create_dir(&notes).unwrap();
+    std::fs::write(notes.join("b.txt"), "mine").unwrap();
+    std::fs::write(notes.join("a.txt"), "mine").unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+        .args(["run", "--set", "particles.count=100", "--out"])
+        .arg(&notes)
+        .output()
+        .unwrap();
+    let e = flat(&String::from_utf8_lossy(&run.stderr));
+    assert_eq!(run.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("is not empty and holds no run (a.txt, b.txt)"),
+        "{e}"
+    );
+    let mut left: Vec<_> = std::fs::read_dir(&notes)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["a.txt", "b.txt"], "nothing may be written");
+    let plot = Command::new(env!("CARGO_BIN_EXE_rodflow"))
+        .arg("plot")
+        .arg(&notes)
+        .output()
+        .unwrap();
+    let e = flat(&String::from_utf8_lossy(&plot.stderr));
+    assert_eq!(plot.status.code(), Some(1), "{e}");
+    assert!(e.contains("has neither runs.csv nor timeseries.csv"), "{e}");
+    assert!(e.contains("or a run directory"), "{e}");
+}

@@ -468,6 +468,19 @@ fn a_run_directory_of_another_configuration_is_not_mixed_in() {
     }
 }
 
+/// The file `SPEC` with `shear.inertial_number` varied over `values`
+/// alone, swept to the end into `dir/s`: `(sweep file, sweep directory)`.
+fn finished_sweep(dir: &Path, values: &str) -> (PathBuf, PathBuf) {
+    let spec = SPEC.replace(
+        "particles.aspect_ratio = [1.0, 2.0]\ncontact.friction = [0.1, 1.0]\nshear.inertial_number = [0.1, 0.2, 0.3]",
+        &format!("shear.inertial_number = {values}"),
+    );
+    let spec = write_spec(dir, "small.toml", &spec);
+    let out = dir.join("s");
+    assert!(sweep(&spec, &out).status.success());
+    (spec, out)
+}
+
 /// A finished campaign read by a newer version whose configuration has
 /// more keys: its runs' records carry the old hash (of a text without the
 /// new keys) and no checkpoints (a clone), yet they are done, not started
@@ -475,13 +488,7 @@ fn a_run_directory_of_another_configuration_is_not_mixed_in() {
 #[test]
 fn finished_runs_of_an_older_version_stay_done() {
     let tmp = temp();
-    let one = SPEC.replace(
-        "particles.aspect_ratio = [1.0, 2.0]\ncontact.friction = [0.1, 1.0]\nshear.inertial_number = [0.1, 0.2, 0.3]",
-        "shear.inertial_number = [0.1, 0.2]",
-    );
-    let spec = write_spec(tmp.path(), "two.toml", &one);
-    let out = tmp.path().join("s");
-    assert!(sweep(&spec, &out).status.success());
+    let (spec, out) = finished_sweep(tmp.path(), "[0.1, 0.2]");
     let index = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     for e in std::fs::read_dir(out.join("runs")).unwrap() {
         let dir = e.unwrap().path();
@@ -530,13 +537,7 @@ fn finished_runs_of_an_older_version_stay_done() {
 #[test]
 fn runs_of_a_newer_version_are_left_alone() {
     let tmp = temp();
-    let one = SPEC.replace(
-        "particles.aspect_ratio = [1.0, 2.0]\ncontact.friction = [0.1, 1.0]\nshear.inertial_number = [0.1, 0.2, 0.3]",
-        "shear.inertial_number = [0.1]",
-    );
-    let spec = write_spec(tmp.path(), "one.toml", &one);
-    let out = tmp.path().join("s");
-    assert!(sweep(&spec, &out).status.success());
+    let (spec, out) = finished_sweep(tmp.path(), "[0.1]");
     let dir = std::fs::read_dir(out.join("runs"))
         .unwrap()
         .next()
