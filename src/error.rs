@@ -57,16 +57,20 @@ pub enum SimError {
     },
     #[error(
         "blow-up at step {step}: particles {} and {} overlap by {overlap:.3} of the smaller diameter, \
-         more than run.max_overlap = {limit}; the time step is too long for the stiffness \
+         more than run.max_overlap = {limit}{}; the time step is too long for the stiffness \
          (their collision lasts {steps_per_collision:.1} steps; the default resolves every \
          collision by at least 50) or the pressure too high for it",
-        particles.0, particles.1
+        particles.0, particles.1, outlier_text(*.overlap, *.mean, *.ratio)
     )]
     Overlap {
         step: u64,
         particles: (u32, u32),
         overlap: f64,
         limit: f64,
+        /// Mean overlap of the step's contacts (same units).
+        mean: f64,
+        /// `run.max_overlap_ratio`.
+        ratio: f64,
         steps_per_collision: f64,
     },
     #[error("could not place {count} particles without overlap at volume fraction {phi}: lower preparation.initial_volume_fraction")]
@@ -116,6 +120,24 @@ impl RunError {
     pub fn io(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> Self {
         let context = context.into();
         move |source| RunError::Io { context, source }
+    }
+}
+
+/// How far the blow-up's overlap stands out of its step's distribution.
+fn outlier_text(overlap: f64, mean: f64, ratio: f64) -> String {
+    if !(overlap < crate::sim::OVERLAP_CEILING) {
+        format!(
+            " and half the smaller diameter (a blow-up whatever the other contacts; their mean \
+             overlap is {mean:.2e})"
+        )
+    } else if ratio > 0.0 {
+        format!(
+            " and {:.0} times the mean overlap of the step's contacts ({mean:.2e}; \
+             run.max_overlap_ratio = {ratio}: an outlier, not the tail of the load)",
+            overlap / mean
+        )
+    } else {
+        String::new()
     }
 }
 

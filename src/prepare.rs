@@ -206,6 +206,7 @@ pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
         d.dt,
     )?;
     sim.max_overlap = config.run.max_overlap;
+    sim.max_overlap_ratio = config.run.max_overlap_ratio;
     let skin = config.neighbour.skin;
     sim.neighbours.skin_range = config
         .neighbour

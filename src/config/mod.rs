@@ -177,6 +177,9 @@ pub struct RunConfig {
     pub steps_per_collision: f64,
     /// Blow-up limit: largest overlap relative to the smaller diameter.
     pub max_overlap: f64,
+    /// An overlap above `max_overlap` is a blow-up only if it is also more
+    /// than this many times the mean overlap of the step's contacts; 0 = off.
+    pub max_overlap_ratio: f64,
     /// Standard error of the steady mean of mu at which a run stops once
     /// past `strain`; 0 = off (the run ends at `strain`).
     pub target_stderr: f64,
@@ -195,6 +198,7 @@ impl Default for RunConfig {
             dt: 0.0,
             steps_per_collision: 50.0,
             max_overlap: crate::sim::DEFAULT_MAX_OVERLAP,
+            max_overlap_ratio: crate::sim::DEFAULT_MAX_OVERLAP_RATIO,
             target_stderr: 0.0,
             max_strain: 100.0,
             target_quantity: "mu".into(),

@@ -38,6 +38,9 @@ pub struct ContactSums {
     pub released_spring: f64,
     pub contacts: u64,
     pub sliding: u64,
+    /// Sum over the contacts of the overlap relative to the smaller
+    /// diameter of the pair (its mean: [`ContactSums::mean_overlap`]).
+    pub overlap_sum: f64,
     /// Largest overlap relative to the smaller diameter of the pair.
     pub max_overlap: f64,
     /// Key (`(id_i << 32) | id_j`) of the pair with the largest overlap.
@@ -45,6 +48,16 @@ pub struct ContactSums {
 }
 
 impl ContactSums {
+    /// Mean overlap of the contacts relative to the smaller diameter of
+    /// each pair (0 without contacts).
+    pub fn mean_overlap(&self) -> f64 {
+        if self.contacts == 0 {
+            0.0
+        } else {
+            self.overlap_sum / self.contacts as f64
+        }
+    }
+
     fn add(&mut self, o: &ContactSums) {
         for a in 0..3 {
             for b in 0..3 {
@@ -57,6 +70,7 @@ impl ContactSums {
         self.released_spring += o.released_spring;
         self.contacts += o.contacts;
         self.sliding += o.sliding;
+        self.overlap_sum += o.overlap_sum;
         // Strictly larger: the earliest chunk wins ties, whatever the threads.
         if o.max_overlap > self.max_overlap {
             self.max_overlap = o.max_overlap;

@@ -660,6 +660,7 @@ fn law_phase<L: ContactLaw, const FULL: bool>(
                 }
             }
             sums.contacts += 1;
+            sums.overlap_sum += relative_overlap.0[k];
             if relative_overlap.0[k] > sums.max_overlap {
                 sums.max_overlap = relative_overlap.0[k];
                 *max_at = Some(base + at[k]);

@@ -33,7 +33,8 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// 6: `run.target_stderr` and `run.max_strain`.
 /// 7: the time-series rows gained `q6` and `layering`.
 /// 8: the observers as a list of registered observables.
-pub const FORMAT_VERSION: u32 = 10;
+/// 11: `run.max_overlap_ratio` and the contacts' summed overlap.
+pub const FORMAT_VERSION: u32 = 11;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
 #[derive(Debug, Error)]

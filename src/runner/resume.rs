@@ -178,6 +178,7 @@ fn apply_changes(state: &mut RunState, config: &Config) {
     let d = config.derived();
     state.sim.dt = d.dt;
     state.sim.max_overlap = config.run.max_overlap;
+    state.sim.max_overlap_ratio = config.run.max_overlap_ratio;
     if let Phase::Compressing(c) = &mut state.phase {
         if old.derived().dt != d.dt {
             *c = Compressor::new(config, state.sim.step);

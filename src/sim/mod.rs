@@ -45,6 +45,18 @@ pub const SORT_EVERY_BUILDS: u64 = 10;
 /// Default of [`Simulation::max_overlap`] (`run.max_overlap`).
 pub const DEFAULT_MAX_OVERLAP: f64 = 0.1;
 
+/// Default of [`Simulation::max_overlap_ratio`] (`run.max_overlap_ratio`):
+/// the largest overlap of a step is 5-10 times the mean of its contacts in
+/// every regime measured (an exponential force tail over ~1e3 contacts;
+/// ~13 for 1e5), at alpha 1 to 8, mu_p 0 to 10 and I 0.1 to 1 (at most
+/// 12.3); an unstable time step makes outliers of ~30.
+pub const DEFAULT_MAX_OVERLAP_RATIO: f64 = 20.0;
+
+/// An overlap of half the smaller diameter (the radius) is a blow-up
+/// whatever the distribution: grains that deep into each other are no
+/// longer a contact of the model.
+pub const OVERLAP_CEILING: f64 = 0.5;
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Simulation {
     pub(crate) particles: Particles,
@@ -69,6 +81,10 @@ pub struct Simulation {
     /// Blow-up limit on the overlap relative to the smaller diameter of
     /// the pair, checked after every force evaluation.
     pub(crate) max_overlap: f64,
+    /// An overlap above `max_overlap` is a blow-up only if it is also more
+    /// than this many times the mean overlap of the step's contacts (0: any
+    /// overlap above `max_overlap` is); see [`Simulation::overlap_is_blow_up`].
+    pub(crate) max_overlap_ratio: f64,
     /// Wall-clock seconds per stage: not part of the state (checkpoints of
     /// the same run are identical whatever the machine did).
     #[serde(skip)]
@@ -121,7 +137,24 @@ getters! {
     box_work / box_work: f64;
     /// The blow-up limit on overlaps (`run.max_overlap`).
     max_overlap / max_overlap: f64;
+    /// How far above the mean overlap an overlap beyond `max_overlap` must
+    /// lie to be a blow-up (`run.max_overlap_ratio`).
+    max_overlap_ratio / max_overlap_ratio: f64;
     }
+}
+
+/// The rule of [`Simulation::overlap_is_blow_up`] for the largest overlap
+/// `max` of a step whose contacts' mean overlap is `mean` (both relative to
+/// the smaller diameter of the pair), the limit `limit` and the ratio
+/// `ratio` (0: `limit` alone).
+pub fn overlap_blows_up(max: f64, mean: f64, limit: f64, ratio: f64) -> bool {
+    if max <= limit {
+        return false;
+    }
+    if !(max < OVERLAP_CEILING) || ratio <= 0.0 {
+        return true;
+    }
+    max > ratio * mean
 }
 
 impl Simulation {
@@ -149,6 +182,7 @@ impl Simulation {
             rotational_energy: 0.0,
             box_work: 0.0,
             max_overlap: DEFAULT_MAX_OVERLAP,
+            max_overlap_ratio: DEFAULT_MAX_OVERLAP_RATIO,
             timers: StageTimers::default(),
             scratch_pairs: ForceScratch::default(),
             scratch_kinetic: Vec::new(),
@@ -167,6 +201,11 @@ impl Simulation {
         );
         sim.measure();
         Ok(sim)
+    }
+
+    /// Set `run.max_overlap_ratio` (0: `max_overlap` alone).
+    pub fn set_max_overlap_ratio(&mut self, ratio: f64) {
+        self.max_overlap_ratio = ratio;
     }
 
     /// Change the pressure the barostat holds (`shear.pressure`).
@@ -273,7 +312,7 @@ impl Simulation {
             self.rotational_energy = erot;
         }
         lap.lap(&mut self.timers.integration);
-        if !(self.contacts.max_overlap <= self.max_overlap) {
+        if self.overlap_is_blow_up() {
             return Err(self.overlap_error());
         }
 
@@ -433,6 +472,25 @@ impl Simulation {
         }
     }
 
+    /// Whether the largest overlap of the last force evaluation is a
+    /// blow-up: above `max_overlap` (relative to the smaller diameter of
+    /// its pair) and either more than `max_overlap_ratio` times the mean
+    /// overlap of the contacts (an outlier of the step's own distribution,
+    /// which a time step too long for the stiffness makes), or deeper than
+    /// [`OVERLAP_CEILING`], or not a number. The ordinary tail of the
+    /// forces stays below: its scale is the load per contact, which grows
+    /// with the rod length and the friction (alpha 8 has 5 times the mean
+    /// overlap of alpha 2 at the same pressure), not the diameter.
+    pub fn overlap_is_blow_up(&self) -> bool {
+        let c = &self.contacts;
+        overlap_blows_up(
+            c.max_overlap,
+            c.mean_overlap(),
+            self.max_overlap,
+            self.max_overlap_ratio,
+        )
+    }
+
     fn overlap_error(&self) -> SimError {
         let key = self.contacts.max_overlap_key;
         let (a, b) = ((key >> 32) as u32, key as u32);
@@ -447,6 +505,8 @@ impl Simulation {
             particles: (a, b),
             overlap: self.contacts.max_overlap,
             limit: self.max_overlap,
+            mean: self.contacts.mean_overlap(),
+            ratio: self.max_overlap_ratio,
             steps_per_collision: self.collision_time_of(i) / self.dt,
         }
     }
@@ -480,17 +540,20 @@ impl Simulation {
                 "volume fraction {phi:.3e} (the box does not fit the grains)"
             ));
         }
-        if !(self.dt > 0.0 && self.dt.is_finite()) || !(self.max_overlap > 0.0) {
+        if !(self.dt > 0.0 && self.dt.is_finite())
+            || !(self.max_overlap > 0.0)
+            || !(self.max_overlap_ratio >= 0.0)
+        {
             return Err(format!(
-                "time step {} / overlap limit {}",
-                self.dt, self.max_overlap
+                "time step {} / overlap limit {} / overlap ratio {}",
+                self.dt, self.max_overlap, self.max_overlap_ratio
             ));
         }
         self.neighbours.check(&p.id)
     }
 
     /// Check that positions, velocities and angular momenta are finite and
-    /// that no overlap exceeds [`Simulation::max_overlap`].
+    /// that no overlap is a blow-up ([`Simulation::overlap_is_blow_up`]).
     pub fn check_health(&self) -> Result<(), SimError> {
         let p = &self.particles;
         for i in 0..p.len() {
@@ -498,9 +561,31 @@ impl Simulation {
                 return Err(self.displacement_error(f64::INFINITY, i));
             }
         }
-        if !(self.contacts.max_overlap <= self.max_overlap) {
+        if self.overlap_is_blow_up() {
             return Err(self.overlap_error());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_overlap_is_a_blow_up_when_it_stands_out_of_its_step() {
+        // Below the limit: never, whatever the mean.
+        assert!(!overlap_blows_up(0.09, 1e-6, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        // Above the limit, inside the load's tail (12x the mean): goes on.
+        assert!(!overlap_blows_up(0.2, 0.2 / 12.0, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        // Above the limit and 40x the mean: an outlier.
+        assert!(overlap_blows_up(0.2, 0.005, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        // Ratio 0: the limit alone.
+        assert!(overlap_blows_up(0.2, 0.2 / 12.0, 0.1, 0.0));
+        assert!(overlap_blows_up(2e-7, 1e-7, 1e-7, 0.0));
+        // Half a diameter, or not a number: always.
+        assert!(overlap_blows_up(OVERLAP_CEILING, 0.25, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        assert!(overlap_blows_up(f64::NAN, 0.01, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        assert!(!overlap_blows_up(0.0, 0.0, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
     }
 }

@@ -3,6 +3,7 @@
 
 use super::claim::{self, ClaimRecord, Claims, Worker};
 use super::disk::{self, Plan};
+use super::spec::SweepSpec;
 use super::Status;
 use crate::error::DataError;
 use std::fmt::Write as _;
@@ -34,9 +35,30 @@ pub struct StatusReport {
     pub stale_after: Duration,
 }
 
+/// `plan.json` with this version's configuration hashes, from the
+/// directory's own `sweep.toml` when it plans the same runs: a plan written
+/// by an older version holds that version's hashes, which a run's record
+/// matches only through its config.toml read by the same version (the
+/// configuration gains keys), so its finished runs would read as pending.
+fn current_plan(dir: &Path, plan: Plan) -> Plan {
+    let replanned = std::fs::read_to_string(dir.join("sweep.toml"))
+        .ok()
+        .and_then(|text| SweepSpec::parse(&text, "sweep.toml", dir).ok())
+        .and_then(|spec| spec.plan().ok());
+    match replanned {
+        Some(runs)
+            if runs.len() == plan.runs.len()
+                && runs.iter().zip(&plan.runs).all(|(r, e)| r.name == e.name) =>
+        {
+            Plan::of(&runs, plan.threads_per_run)
+        }
+        _ => plan,
+    }
+}
+
 /// Read the status of the sweep in `dir`.
 pub fn read(dir: &Path, stale_after: Duration) -> Result<StatusReport, DataError> {
-    let plan = Plan::read(dir)?;
+    let plan = current_plan(dir, Plan::read(dir)?);
     let claims = Claims::new(dir, Worker::this_process(), stale_after);
     let mut runs = Vec::new();
     let (mut left, mut pace) = (0.0, 0.0);

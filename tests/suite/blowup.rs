@@ -124,3 +124,42 @@ fn unreadable_checkpoints_are_refused_and_the_outputs_kept() {
     );
     assert_eq!(std::fs::read(out.join("timeseries.csv")).unwrap(), before);
 }
+
+/// Long rods carry more load per contact at the same pressure (alpha 8:
+/// five times the mean overlap of alpha 2), so the ordinary tail of their
+/// overlaps passes 0.1 of a diameter, the fixed limit that used to stop
+/// this run at strain ~1.2. With the defaults it goes on, the largest
+/// overlap staying within `run.max_overlap_ratio` of the step's mean; with
+/// the ratio off it stops, named as before.
+#[test]
+fn the_load_tail_of_long_rods_is_not_a_blow_up() {
+    let text = "[particles]\naspect_ratio = 8\ncount = 800\n[run]\nthreads = 1\n";
+    let cfg = Config::from_toml(text).unwrap();
+    let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+    rodflow::prepare::start_shear(&mut sim, &cfg);
+    let start = sim.clone();
+    let (mut deepest, mut ratio) = (0.0f64, 0.0f64);
+    while sim.strain() < 2.0 {
+        sim.step().expect("the load's tail is not a blow-up");
+        let c = sim.contacts();
+        if c.max_overlap > deepest {
+            deepest = c.max_overlap;
+            ratio = c.max_overlap / c.mean_overlap();
+        }
+    }
+    assert!(deepest > 0.1, "the tail passes the old limit: {deepest}");
+    assert!(ratio < 15.0, "and stays in its distribution: {ratio}");
+
+    let strict = Config::from_toml(&format!("{text}max_overlap_ratio = 0\n")).unwrap();
+    let mut sim = start;
+    sim.set_max_overlap_ratio(strict.run.max_overlap_ratio);
+    let err = loop {
+        if let Err(e) = sim.step() {
+            break e;
+        }
+        assert!(sim.strain() < 2.0, "the ratio off: 0.1 is the limit again");
+    };
+    let message = err.to_string();
+    assert!(matches!(err, SimError::Overlap { .. }), "{message}");
+    assert!(message.contains("more than run.max_overlap = 0.1;"), "{message}");
+}

@@ -316,7 +316,7 @@ fn a_failing_run_is_recorded_and_the_others_finish() {
         "fail.toml",
         "[sweep]\njobs = 2\n[sweep.vary]\nrun.max_overlap = [0.1, 1e-7]\n\
          [particles]\ncount = 100\n[shear]\ninertial_number = 0.3\n[run]\nstrain = 0.3\n\
-         [trajectory]\nenabled = false\n",
+         max_overlap_ratio = 0\n[trajectory]\nenabled = false\n",
     );
     let out = tmp.path().join("s");
     let o = sweep(&spec, &out);
@@ -512,6 +512,18 @@ fn finished_runs_of_an_older_version_stay_done() {
         .unwrap();
         std::fs::remove_dir_all(dir.join("checkpoints")).unwrap();
     }
+    // The plan.json of a third version in between (its own hashes): the
+    // status reads the runs as done all the same.
+    let plan = std::fs::read_to_string(out.join("plan.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&plan).unwrap();
+    let mut stale = plan.clone();
+    for r in v["runs"].as_array().unwrap() {
+        stale = stale.replace(r["config_hash"].as_str().unwrap(), "fedcba9876543210");
+    }
+    assert_ne!(stale, plan);
+    std::fs::write(out.join("plan.json"), stale).unwrap();
+    let o = rodflow(&["sweep", out.to_str().unwrap(), "--status"]);
+    assert!(text(&o).contains("2 runs: 2 done"), "{}", text(&o));
     // Every execution of a run leaves a claim file: none may be added.
     let claims = || {
         std::fs::read_dir(out.join("claims"))
