@@ -155,7 +155,8 @@ pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
         mode,
         target: config.shear.pressure,
         gain: config.shear.barostat_gain,
-        rate_scale: config.particles.diameter / (config.contact.stiffness * d.collision_time),
+        rate_scale: config.particles.diameter / (config.contact.stiffness * d.collision_time)
+            * crate::domain::barostat::long_rod_factor(config.particles.aspect_ratio),
         fast_compression: None,
         target_ly: 0.0,
         ramp_rate: 0.0,
@@ -208,10 +209,9 @@ pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
     sim.max_overlap = config.run.max_overlap;
     sim.max_overlap_ratio = config.run.max_overlap_ratio;
     let skin = config.neighbour.skin;
-    sim.neighbours.skin_range = config
-        .neighbour
-        .adaptive_skin
-        .then_some((crate::neighbour::verlet::MIN_ADAPTIVE_SKIN.min(skin), skin));
+    sim.neighbours.skin_range = config.neighbour.adaptive_skin.then_some(
+        crate::neighbour::verlet::adaptive_skin_range(skin, config.particles.aspect_ratio),
+    );
     Ok(sim)
 }
 

@@ -118,7 +118,7 @@ keys! {
     "shear" shear.pressure: "imposed normal stress p_y = -sigma_yy, in units of k/d",
         v => v > 0.0 && v.is_finite(), "a finite positive number (in units of k/d)";
     "shear" shear.control: "what holds the box during the shear: \"pressure\" (the barostat keeps <p_yy> = p_y; the paper's) or \"volume\" (L_y fixed at shear.volume_fraction)";
-    "shear" shear.barostat_gain: "g in d ln(L_y)/dt = g (p_yy - p_y) d / (k t_c)",
+    "shear" shear.barostat_gain: "g in d ln(L_y)/dt = g f (p_yy - p_y) d / (k t_c), f = max(1, alpha/3)^2",
         v => v > 0.0 && v <= 10.0, "0 < g <= 10";
     "shear" shear.volume_fraction: "with control = \"volume\": the volume fraction held (L_y goes there at 10 % per unit strain, then stays); 0 = the prepared packing's",
         v => (0.0..1.0).contains(&v), "0 (the prepared packing's) <= phi < 1";
@@ -128,7 +128,7 @@ keys! {
         v => v > 0.1 && v < 10.0, "0.1 < Lz/Ly < 10";
     "neighbour" neighbour.skin: "Verlet skin added to the contact distance, in units of d (the largest, if adaptive)",
         v => v > 0.0 && v <= 5.0, "0 < skin <= 5 (in units of d)";
-    "neighbour" neighbour.adaptive_skin: "let the skin follow the motion (0.02 d to skin) for a rebuild every ~50 steps";
+    "neighbour" neighbour.adaptive_skin: "let the skin follow the motion (0.02 d to skin, to skin alpha/3 for rods longer than alpha = 3) for a rebuild every ~50 steps";
     "preparation" preparation.initial_volume_fraction: "volume fraction of the random dilute placement",
         v => v > 0.0 && v <= 0.25, "0 < phi_0 <= 0.25 (random sequential placement jams above)";
     "preparation" preparation.compression_rate: "compression rate of the dilute gas, in units of sqrt(p_y/rho)/d",

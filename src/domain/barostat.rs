@@ -4,11 +4,12 @@
 //! The law is an overdamped proportional feedback on the logarithmic strain
 //! rate of the controlled box sides:
 //!
-//! `d ln L / dt = g (p - p_target) d / (k t_c)`
+//! `d ln L / dt = g f_alpha (p - p_target) d / (k t_c)`
 //!
 //! with `p = -sigma_yy` (mode `Y`) or `p = -tr(sigma)/3` (mode `Isotropic`),
 //! `g` the dimensionless gain, `d` the mean diameter, `k` the contact
-//! stiffness and `t_c` the binary collision time. `k/d` is the stiffness
+//! stiffness, `t_c` the binary collision time and `f_alpha`
+//! ([`long_rod_factor`]) 1 up to `alpha = 3`. `k/d` is the stiffness
 //! scale of the contact network, so the elastic response of a dense packing
 //! relaxes in about `t_c / (g K/(k/d))` (a few `t_c` for `g = 1`, the default) and the
 //! loop cannot ring with the contact dynamics. Positions are rescaled
@@ -44,7 +45,8 @@ pub struct Barostat {
     pub target: f64,
     /// Dimensionless gain `g`.
     pub gain: f64,
-    /// `d / (k t_c)`: turns a stress error into a strain rate.
+    /// `d / (k t_c)` (times [`long_rod_factor`]): turns a stress error
+    /// into a strain rate.
     pub rate_scale: f64,
     /// Constant compression rate used while `p < p_target` (preparation only).
     pub fast_compression: Option<f64>,
@@ -52,6 +54,19 @@ pub struct Barostat {
     /// on the way there.
     pub target_ly: f64,
     pub ramp_rate: f64,
+}
+
+/// The factor on the barostat's rate for rods longer than `alpha = 3`:
+/// `max(1, alpha / 3)^2` (1 up to `alpha = 3`, so the paper's grid is as
+/// before; 2.8 at 5, 7.1 at 8, 11 at 10, 44 at 20). A random packing of long
+/// rods must dilate to let them turn towards the flow, and the law follows
+/// a dilation only with a pressure error `k t_c / (g d)` times its rate;
+/// with `t_c` of heavy rods and `g = 1` that error grows to 2-3 `p_y` within
+/// the first strain at `alpha = 10`, `mu_p = 1`, `I = 0.1` (1700 rods),
+/// and the overlaps with it until the run blows up; with the factor's 11,
+/// `p_yy` stays within 0.9-1.2 `p_y` (and within 1.4 at 4), without ringing.
+pub fn long_rod_factor(alpha: f64) -> f64 {
+    (alpha / 3.0).max(1.0).powi(2)
 }
 
 /// Mode `Volume`: `L_y` within this relative distance of its target is

@@ -31,6 +31,19 @@ pub const STEPS_PER_BUILD: f64 = 50.0;
 /// The smallest adaptive skin, in units of d.
 pub const MIN_ADAPTIVE_SKIN: f64 = 0.02;
 
+/// The range of the adaptive skin for a configured skin `skin` (its top
+/// for rods up to `alpha = 3`) and aspect ratio `alpha`: from
+/// [`MIN_ADAPTIVE_SKIN`] to `skin max(1, alpha / 3)`. A rebuild's cost per
+/// rod grows with the rod length (the candidates within a rod length of
+/// it), a step's hardly does, so longer rods are better served by a larger
+/// skin and rarer rebuilds: measured (`rodflow bench --skin`, 1 thread,
+/// `I = 0.1`) the cheapest fixed skin is ~0.4 d at `alpha = 5`, 0.5-1 at
+/// 8 and ~0.8 at 10, 1.4-1.9 times cheaper than 0.2 d; at `I = 0.01` the
+/// skin stays below 0.2 d anyway. Up to `alpha = 3` the range is as before.
+pub fn adaptive_skin_range(skin: f64, alpha: f64) -> (f64, f64) {
+    (MIN_ADAPTIVE_SKIN.min(skin), skin * (alpha / 3.0).max(1.0))
+}
+
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct NeighbourList {
     /// Candidate pairs in the order of their first particle's index (then
@@ -172,7 +185,12 @@ impl NeighbourList {
     /// the cheapest for rods and spheres at `I = 1e-3` to `0.1`, where a
     /// fixed skin of 0.2 d costs 2-7% more and rebuilds fast flows too
     /// often. Deterministic: the skin depends on the state only.
-    pub fn adapt_skin(&mut self, steps: f64) {
+    ///
+    /// `room` is the largest skin the box allows (its narrowest side is to
+    /// stay wider than twice the list cutoff, see [`Self::room`]): the
+    /// skin is kept below it, so that a packing that densifies lists with
+    /// a smaller skin instead of failing.
+    pub fn adapt_skin(&mut self, steps: f64, room: f64) {
         let Some((lo, hi)) = self.skin_range else {
             return;
         };
@@ -180,7 +198,14 @@ impl NeighbourList {
             return;
         }
         let factor = (STEPS_PER_BUILD / steps).sqrt().clamp(0.5, 2.0);
-        self.skin = (self.skin * factor).clamp(lo, hi);
+        self.skin = (self.skin * factor).clamp(lo, hi.min(room).max(lo));
+    }
+
+    /// The largest skin for which the box's narrowest side stays wider than
+    /// twice the list cutoff, with 5 % to spare.
+    pub fn room(particles: &Particles, domain: &LeesEdwardsBox) -> f64 {
+        let narrowest = domain.lx.min(domain.ly).min(domain.lz);
+        0.95 * (0.5 * narrowest - particles.max_contact_distance())
     }
 
     /// Does any listed contact risk being missed at the current state?
@@ -410,20 +435,40 @@ mod tests {
     #[test]
     fn the_skin_adapts_towards_a_rebuild_every_50_steps_within_its_range() {
         let mut list = NeighbourList::new(0.2);
-        list.adapt_skin(10.0);
+        list.adapt_skin(10.0, f64::INFINITY);
         assert_eq!(list.skin, 0.2, "fixed without a range");
         list.skin_range = Some((0.02, 0.2));
-        list.adapt_skin(200.0); // slow: shrink by sqrt(50/200) = 1/2
+        list.adapt_skin(200.0, f64::INFINITY); // slow: shrink by sqrt(50/200) = 1/2
         assert_eq!(list.skin, 0.1);
-        list.adapt_skin(12.5); // fast: grow by 2, capped at the top
+        list.adapt_skin(12.5, f64::INFINITY); // fast: grow by 2, capped at the top
         assert_eq!(list.skin, 0.2);
-        list.adapt_skin(50.0);
+        list.adapt_skin(50.0, f64::INFINITY);
         assert_eq!(list.skin, 0.2);
         for _ in 0..10 {
-            list.adapt_skin(1e6); // at most a factor 2 per rebuild, floored
+            list.adapt_skin(1e6, f64::INFINITY); // at most a factor 2 per rebuild, floored
         }
         assert_eq!(list.skin, 0.02);
-        list.adapt_skin(0.0); // a rebuild at the same step: no information
+        list.adapt_skin(0.0, f64::INFINITY); // a rebuild at the same step: no information
+        assert_eq!(list.skin, 0.02);
+    }
+
+    #[test]
+    fn long_rods_may_take_a_larger_skin_that_the_box_limits() {
+        // Up to alpha = 3 the range is the configured skin's.
+        assert_eq!(adaptive_skin_range(0.2, 1.0), (0.02, 0.2));
+        assert_eq!(adaptive_skin_range(0.2, 3.0), (0.02, 0.2));
+        assert_eq!(adaptive_skin_range(0.01, 2.0), (0.01, 0.01));
+        let (_, hi) = adaptive_skin_range(0.2, 9.0);
+        assert!((hi - 0.6).abs() < 1e-12, "{hi}");
+        let mut list = NeighbourList::new(0.2);
+        list.skin_range = Some((0.02, 0.6));
+        list.adapt_skin(5.0, f64::INFINITY);
+        assert_eq!(list.skin, 0.4);
+        // A box that leaves room for 0.3 d only.
+        list.adapt_skin(5.0, 0.3);
+        assert_eq!(list.skin, 0.3);
+        // No room at all: the smallest skin (the build then says why).
+        list.adapt_skin(5.0, -1.0);
         assert_eq!(list.skin, 0.02);
     }
 }

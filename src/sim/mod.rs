@@ -277,7 +277,8 @@ impl Simulation {
             .needs_rebuild(moved.since_build, n, &self.domain)
         {
             let steps = (self.neighbours.time_since_build / dt).round();
-            self.neighbours.adapt_skin(steps);
+            let room = NeighbourList::room(&self.particles, &self.domain);
+            self.neighbours.adapt_skin(steps, room);
             self.neighbours.build(&self.particles, &self.domain)?;
             // Keep particles that are close in space close in memory.
             if self.neighbours.builds % SORT_EVERY_BUILDS == 0 {
