@@ -382,6 +382,9 @@ impl Default for TrajectoryConfig {
     }
 }
 
+/// [`Config::warnings`] warns above this expected mean overlap (of `d`).
+pub const SOFT_MEAN_OVERLAP: f64 = 0.02;
+
 /// Quantities derived from the configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Derived {
@@ -511,7 +514,33 @@ impl Config {
                 self.deformation.region_fraction
             ));
         }
+        let overlap = self.expected_mean_overlap();
+        if overlap > SOFT_MEAN_OVERLAP && self.shear.control == BoxControl::Pressure {
+            out.push(format!(
+                "at particles.aspect_ratio = {} and shear.pressure = {} (in units of k/d) the \
+                 contacts' mean overlap is about {:.1} % of d (measured: 0.0015 (alpha/2)^1.5 \
+                 d per 1e-3 k/d of pressure): grains this soft are far from the rigid limit and \
+                 the tail of their overlaps reaches half a diameter, a blow-up; shear.pressure = \
+                 {:.1e} gives about 1 %",
+                p.aspect_ratio,
+                self.shear.pressure,
+                100.0 * overlap,
+                self.shear.pressure * 0.01 / overlap
+            ));
+        }
         out
+    }
+
+    /// The mean overlap of the contacts, relative to `d`, that the load
+    /// gives at the imposed pressure: `0.0015 (alpha/2)^1.5` per `1e-3`
+    /// of `p_y d / k` (`alpha` at least 2), measured at `mu_p` 0.4 and 1,
+    /// `I = 0.1` (alpha 2: 0.0011-0.0021; 8: 0.006-0.012; 15: 0.035-0.048;
+    /// 20: 0.047-0.053). A rod's load grows with its volume and its
+    /// packing loosens with its length, so each contact carries more.
+    pub fn expected_mean_overlap(&self) -> f64 {
+        let alpha = self.particles.aspect_ratio.max(2.0);
+        let rigidity = self.shear.pressure * self.particles.diameter / self.contact.stiffness;
+        1.5e-3 * (alpha / 2.0).powf(1.5) * rigidity / 1e-3
     }
 
     /// Check every value against its allowed range.
@@ -660,6 +689,24 @@ mod tests {
     #[test]
     fn the_default_does_not_warn() {
         assert_eq!(Config::default().warnings(), Vec::<String>::new());
+    }
+
+    #[test]
+    fn soft_long_rods_are_warned_about_with_the_pressure_that_helps() {
+        let rods = |alpha: f64, pressure: f64| {
+            let mut c = Config::default();
+            c.particles.aspect_ratio = alpha;
+            c.particles.count = 20_000;
+            c.shear.pressure = pressure;
+            c.warnings()
+        };
+        assert!(rods(10.0, 1e-3).is_empty(), "{:?}", rods(10.0, 1e-3));
+        let w = rods(15.0, 1e-3);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].contains("mean overlap is about 3.1 % of d"), "{}", w[0]);
+        assert!(w[0].contains("shear.pressure = 3.2e-4 gives about 1 %"), "{}", w[0]);
+        assert!(rods(15.0, 3e-4).is_empty());
+        assert!(rods(20.0, 2e-4).is_empty());
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The neighbour search under Lees-Edwards shear and pressure control finds
 //! exactly the contacts an all-pairs search finds, at every step, including
-//! long rods in a box only a few rod lengths wide.
+//! long rods (alpha 5 and 10) in a box only a few rod lengths wide.
 
 use rodflow::geometry::closest_points;
 use rodflow::{prepare, Config, Simulation};
@@ -98,6 +98,16 @@ fn long_rods_in_a_narrow_box() {
     check(
         "[particles]\ncount = 320\naspect_ratio = 5.0\n[shear]\ninertial_number = 0.3\n[box]\nlx_over_ly = 1.0\n",
         1500,
+    );
+}
+
+#[test]
+fn rods_ten_diameters_long() {
+    // alpha = 10 near the smallest count its box allows (1114): the skin
+    // grows past 0.2 d for long rods and is kept below what the box allows.
+    check(
+        "[particles]\ncount = 1150\naspect_ratio = 10.0\n[shear]\ninertial_number = 0.3\n",
+        400,
     );
 }
 
