@@ -151,7 +151,7 @@ keys! {
     "run" run.max_overlap (resumable): "blow-up limit: largest overlap relative to the smaller diameter of the pair",
         v => v > 0.0 && v <= 1.0, "0 < fraction <= 1 of the smaller diameter";
     "run" run.max_overlap_ratio (resumable): "an overlap above run.max_overlap stops the run only if it is also this many times the mean overlap of the step's contacts (an outlier, not the tail of the load; half a diameter always does); 0 = run.max_overlap alone",
-        v => v == 0.0 || (v >= 2.0 && v.is_finite()), "0 (run.max_overlap alone) or a ratio >= 2 (20 is the default)";
+        v => v == 0.0 || (v >= 2.0 && v.is_finite()), "0 (run.max_overlap alone) or a ratio >= 2 (30 is the default)";
     "run" run.target_stderr (resumable): "0 = off; else past run.strain go on, a block_strain at a time, until mu's steady standard error is this small",
         v => v >= 0.0 && v.is_finite(), "0 (off: the run ends at run.strain) or a positive standard error of mu (e.g. 0.005)";
     "run" run.max_strain (resumable): "with target_stderr: the longest strain the run may reach";

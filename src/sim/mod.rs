@@ -47,10 +47,12 @@ pub const DEFAULT_MAX_OVERLAP: f64 = 0.1;
 
 /// Default of [`Simulation::max_overlap_ratio`] (`run.max_overlap_ratio`):
 /// the largest overlap of a step is 5-10 times the mean of its contacts in
-/// every regime measured (an exponential force tail over ~1e3 contacts;
-/// ~13 for 1e5), at alpha 1 to 8, mu_p 0 to 10 and I 0.1 to 1 (at most
-/// 12.3); an unstable time step makes outliers of ~30.
-pub const DEFAULT_MAX_OVERLAP_RATIO: f64 = 20.0;
+/// every regime measured at alpha 1 to 8, mu_p 0 to 10 and I 0.1 to 1 (at
+/// most 12.3; an exponential force tail over ~1e3 contacts, ~13 for 1e5),
+/// and up to 20 at alpha 15 (3700 rods, I = 0.1: long rods loaded as
+/// levers); a time step of t_c / 3 makes outliers of ~30 (and moves beyond
+/// the skin a few steps later, which the displacement check stops).
+pub const DEFAULT_MAX_OVERLAP_RATIO: f64 = 30.0;
 
 /// An overlap of half the smaller diameter (the radius) is a blow-up
 /// whatever the distribution: grains that deep into each other are no
