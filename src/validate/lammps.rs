@@ -265,15 +265,11 @@ mod tests {
         let full = reference(FULL).unwrap();
         let quick = reference(QUICK).unwrap();
         assert!(!quick.is_empty());
-        // Every case has the first four quantities; the normal stress
-        // differences, added later, are in the quick suite and wherever
-        // LAMMPS has been run again since (the others' checks have no data).
-        for (k, (_, e)) in quick.iter().chain(&full).enumerate() {
+        // Every case has every quantity, the normal stress differences
+        // included (the full suite was run again for them, 2026-12-22).
+        for (_, e) in quick.iter().chain(&full) {
             for (q, _) in QUANTITIES {
-                let Some(&(m, s)) = e.get(*q) else {
-                    assert!(k >= quick.len() && q.starts_with('N'), "{q} missing");
-                    continue;
-                };
+                let &(m, s) = e.get(*q).unwrap_or_else(|| panic!("{q} missing"));
                 assert!(m.is_finite() && s > 0.0, "{q}: {m} +- {s}");
             }
         }
