@@ -216,7 +216,7 @@ pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
 }
 
 /// The compression (step 3) as a resumable state machine: call
-/// [`Compressor::after_step`] after every step until it says done. Its
+/// [`Compressor::advance`] for every step until it says done. Its
 /// state is part of a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Compressor {
@@ -252,9 +252,17 @@ impl Compressor {
         }
     }
 
-    /// Account for the step just taken. `Some(report)` when the packing is
-    /// ready (or `max_time` is used up); `Err` if the state is unhealthy.
-    pub fn after_step(&mut self, sim: &mut Simulation) -> Result<Option<Compression>, SimError> {
+    /// One step of the compression: the step (measured in full), then its
+    /// account. `Some(report)` when the packing is ready (or `max_time` is
+    /// used up); `Err` if the state is unhealthy. The one loop of the
+    /// preparation, which `rodflow run`, [`compressed_packing`] and the
+    /// Python bindings drive.
+    pub fn advance(&mut self, sim: &mut Simulation) -> Result<Option<Compression>, SimError> {
+        sim.step()?;
+        self.after_step(sim)
+    }
+
+    fn after_step(&mut self, sim: &mut Simulation) -> Result<Option<Compression>, SimError> {
         let p = sim.pressure();
         if p >= self.target {
             sim.barostat.fast_compression = None;
@@ -294,8 +302,7 @@ pub fn compressed_packing(
     let mut sim = initial_packing(config)?;
     let mut compressor = Compressor::new(config, 0);
     loop {
-        sim.step()?;
-        if let Some(report) = compressor.after_step(&mut sim)? {
+        if let Some(report) = compressor.advance(&mut sim)? {
             return Ok((sim, report));
         }
         if compressor.in_window == 0 {

@@ -758,8 +758,7 @@ impl Simulation {
         let mut report = None;
         let found = &mut report;
         self.advance(py, u64::MAX, |sim| {
-            sim.step()?;
-            if let Some(r) = compressor.after_step(sim)? {
+            if let Some(r) = compressor.advance(sim)? {
                 *found = Some(r);
                 return Ok(true);
             }

@@ -269,15 +269,8 @@ fn drive(
         match &mut state.phase {
             Phase::Finished => break,
             Phase::Compressing(compressor) => {
-                step(
-                    &mut state.sim,
-                    Measure::Full,
-                    "preparation",
-                    &last_checkpoint,
-                    out,
-                )?;
                 let done = compressor
-                    .after_step(&mut state.sim)
+                    .advance(&mut state.sim)
                     .map_err(|e| blow_up(e, "preparation", &last_checkpoint, out, state.sim.dt))?;
                 let window_closed = done.is_none() && state.sim.step % 1000 == 0;
                 state.steps += 1;
