@@ -98,6 +98,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_long_rod_factor_leaves_the_papers_rods_alone() {
+        // 1 up to alpha = 3 (the campaign's runs stay bit-identical), then
+        // (alpha/3)^2.
+        for alpha in [1.0, 1.3, 2.0, 2.5, 3.0] {
+            assert_eq!(long_rod_factor(alpha), 1.0);
+        }
+        assert!((long_rod_factor(6.0) - 4.0).abs() < 1e-12);
+        assert!((long_rod_factor(10.0) - 100.0 / 9.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn expands_when_pressure_is_too_high() {
         let b = Barostat {
             mode: BarostatMode::Y,
