@@ -209,9 +209,14 @@ pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
     sim.max_overlap = config.run.max_overlap;
     sim.max_overlap_ratio = config.run.max_overlap_ratio;
     let skin = config.neighbour.skin;
-    sim.neighbours.skin_range = config.neighbour.adaptive_skin.then_some(
-        crate::neighbour::verlet::adaptive_skin_range(skin, config.particles.aspect_ratio),
-    );
+    sim.neighbours.skin_range =
+        config
+            .neighbour
+            .adaptive_skin
+            .then_some(crate::neighbour::verlet::adaptive_skin_range(
+                skin,
+                config.particles.aspect_ratio,
+            ));
     Ok(sim)
 }
 

@@ -703,8 +703,16 @@ mod tests {
         assert!(rods(10.0, 1e-3).is_empty(), "{:?}", rods(10.0, 1e-3));
         let w = rods(15.0, 1e-3);
         assert_eq!(w.len(), 1, "{w:?}");
-        assert!(w[0].contains("mean overlap is about 3.1 % of d"), "{}", w[0]);
-        assert!(w[0].contains("shear.pressure = 3.2e-4 gives about 1 %"), "{}", w[0]);
+        assert!(
+            w[0].contains("mean overlap is about 3.1 % of d"),
+            "{}",
+            w[0]
+        );
+        assert!(
+            w[0].contains("shear.pressure = 3.2e-4 gives about 1 %"),
+            "{}",
+            w[0]
+        );
         assert!(rods(15.0, 3e-4).is_empty());
         assert!(rods(20.0, 2e-4).is_empty());
     }

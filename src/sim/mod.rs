@@ -578,17 +578,37 @@ mod tests {
     #[test]
     fn an_overlap_is_a_blow_up_when_it_stands_out_of_its_step() {
         // Below the limit: never, whatever the mean.
-        assert!(!overlap_blows_up(0.09, 1e-6, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        assert!(!overlap_blows_up(
+            0.09,
+            1e-6,
+            0.1,
+            DEFAULT_MAX_OVERLAP_RATIO
+        ));
         // Above the limit, inside the load's tail (12x the mean): goes on.
-        assert!(!overlap_blows_up(0.2, 0.2 / 12.0, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        assert!(!overlap_blows_up(
+            0.2,
+            0.2 / 12.0,
+            0.1,
+            DEFAULT_MAX_OVERLAP_RATIO
+        ));
         // Above the limit and 40x the mean: an outlier.
         assert!(overlap_blows_up(0.2, 0.005, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
         // Ratio 0: the limit alone.
         assert!(overlap_blows_up(0.2, 0.2 / 12.0, 0.1, 0.0));
         assert!(overlap_blows_up(2e-7, 1e-7, 1e-7, 0.0));
         // Half a diameter, or not a number: always.
-        assert!(overlap_blows_up(OVERLAP_CEILING, 0.25, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
-        assert!(overlap_blows_up(f64::NAN, 0.01, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
+        assert!(overlap_blows_up(
+            OVERLAP_CEILING,
+            0.25,
+            0.1,
+            DEFAULT_MAX_OVERLAP_RATIO
+        ));
+        assert!(overlap_blows_up(
+            f64::NAN,
+            0.01,
+            0.1,
+            DEFAULT_MAX_OVERLAP_RATIO
+        ));
         assert!(!overlap_blows_up(0.0, 0.0, 0.1, DEFAULT_MAX_OVERLAP_RATIO));
     }
 }

@@ -68,10 +68,17 @@ mod tests {
     fn the_rate_follows_the_measured_points_and_their_last_slope() {
         let us = |a: f64| seconds_per_particle_step(a) * 1e6;
         assert!((us(1.0) - 0.124).abs() < 1e-12);
-        assert!((us(0.5) - 0.124).abs() < 1e-12, "below the first point: the first");
+        assert!(
+            (us(0.5) - 0.124).abs() < 1e-12,
+            "below the first point: the first"
+        );
         assert!((us(4.0) - 0.227).abs() < 1e-12, "halfway from 3 to 5");
         assert!((us(10.0) - 0.451).abs() < 1e-12);
         // Beyond alpha = 10 along the slope of 8-10 (0.047 per unit).
-        assert!((us(20.0) - (0.451 + 10.0 * 0.047)).abs() < 1e-12, "{}", us(20.0));
+        assert!(
+            (us(20.0) - (0.451 + 10.0 * 0.047)).abs() < 1e-12,
+            "{}",
+            us(20.0)
+        );
     }
 }

@@ -161,5 +161,8 @@ fn the_load_tail_of_long_rods_is_not_a_blow_up() {
     };
     let message = err.to_string();
     assert!(matches!(err, SimError::Overlap { .. }), "{message}");
-    assert!(message.contains("more than run.max_overlap = 0.1;"), "{message}");
+    assert!(
+        message.contains("more than run.max_overlap = 0.1;"),
+        "{message}"
+    );
 }
