@@ -103,8 +103,8 @@ fn long_rods_in_a_narrow_box() {
 
 #[test]
 fn rods_ten_diameters_long() {
-    // alpha = 10 near the smallest count its box allows (1114): the skin
-    // grows past 0.2 d for long rods and is kept below what the box allows.
+    // alpha = 10 near the smallest count its box allows (1114), where the
+    // adaptive skin may grow to 0.67 d and is kept below what the box allows.
     check(
         "[particles]\ncount = 1150\naspect_ratio = 10.0\n[shear]\ninertial_number = 0.3\n",
         400,
