@@ -45,6 +45,7 @@ fn contact_law(c: &mut Criterion) {
         velocity: DVec3::new(1e-3, -2e-3, 5e-4),
         step_velocity: DVec3::new(1e-3, -2e-3, 5e-4),
         reduced_mass: 0.3,
+        effective_radius: 0.25,
         new_contact: false,
         prepaid: 0.0,
     };

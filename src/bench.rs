@@ -119,7 +119,11 @@ pub fn write_lammps_parameters(
     path: &Path,
 ) -> std::io::Result<()> {
     let d = config.derived();
-    let law = &sim.law;
+    let crate::contact::ContactModel::Linear(law) = &sim.law else {
+        return Err(std::io::Error::other(
+            "the LAMMPS input of `rodflow bench` is the linear law's (contact.law = \"linear\")",
+        ));
+    };
     let pc = &config.particles;
     let m = pc.density * std::f64::consts::PI / 6.0 * pc.diameter.powi(3);
     let m_eff = 0.5 * m;

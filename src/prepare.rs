@@ -13,7 +13,7 @@
 //!    the barostat controls `L_y` only, and clocks restart at zero.
 
 use crate::config::{BoxControl, Config};
-use crate::contact::LinearSpringDashpot;
+use crate::contact::ContactModel;
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::geometry::closest_points;
@@ -142,12 +142,6 @@ pub fn place(
     Ok((particles, domain))
 }
 
-/// Contact law of a configuration.
-pub fn contact_law(config: &Config) -> LinearSpringDashpot {
-    let c = &config.contact;
-    LinearSpringDashpot::new(c.stiffness, c.restitution, c.friction, c.clip_tensile)
-}
-
 /// The barostat of a configuration, in mode `mode`.
 pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
     let d = config.derived();
@@ -155,7 +149,7 @@ pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
         mode,
         target: config.shear.pressure,
         gain: config.shear.barostat_gain,
-        rate_scale: config.particles.diameter / (config.contact.stiffness * d.collision_time)
+        rate_scale: config.particles.diameter / (d.stiffness * d.collision_time)
             * crate::domain::barostat::long_rod_factor(config.particles.aspect_ratio),
         fast_compression: None,
         target_ly: 0.0,
@@ -201,7 +195,7 @@ pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
     let mut sim = Simulation::new(
         particles,
         domain,
-        contact_law(config),
+        ContactModel::of(config),
         baro,
         config.neighbour.skin,
         d.dt,

@@ -113,6 +113,13 @@ keys! {
     "contact" contact.friction: "interparticle (Coulomb) friction coefficient mu_p",
         v => v >= 0.0 && v.is_finite(), "mu_p >= 0";
     "contact" contact.clip_tensile: "clip a tensile normal force to zero (the paper does not)";
+    "contact" contact.law: "the contact law: \"linear\" (spring-dashpot, stiffness k; the paper's) or \"hertz_mindlin\" (Hertz normal force, Mindlin tangential stiffness, from youngs_modulus and poisson_ratio)";
+    "contact" contact.youngs_modulus: "with law = \"hertz_mindlin\": the grains' Young's modulus E, in units of k/d (the default 100 gives, at p_y = 1e-3, mean overlaps of about 0.1 % of d, as the linear law)",
+        v => v > 0.0 && v.is_finite(), "a finite positive number (in units of k/d)";
+    "contact" contact.poisson_ratio: "with law = \"hertz_mindlin\": the grains' Poisson ratio nu",
+        v => v > -1.0 && v <= 0.5, "-1 < nu <= 0.5";
+    "contact" contact.tangential_damping: "with law = \"hertz_mindlin\": the tangential dashpot's coefficient over the normal one's (LAMMPS's x_t of tangential mindlin)",
+        v => v >= 0.0 && v.is_finite(), "x_t >= 0";
     "shear" shear.inertial_number: "imposed I = gamma_dot d / sqrt(p_y / rho)",
         v => (0.0..=10.0).contains(&v), "0 <= I <= 10";
     "shear" shear.pressure: "imposed normal stress p_y = -sigma_yy, in units of k/d",

@@ -65,6 +65,10 @@ pub struct ContactConfig {
     pub restitution: f64,
     pub friction: f64,
     pub clip_tensile: bool,
+    pub law: LawKind,
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+    pub tangential_damping: f64,
 }
 
 impl Default for ContactConfig {
@@ -74,6 +78,35 @@ impl Default for ContactConfig {
             restitution: 0.5,
             friction: 0.4,
             clip_tensile: false,
+            law: LawKind::Linear,
+            youngs_modulus: 100.0,
+            poisson_ratio: 0.3,
+            tangential_damping: 1.0,
+        }
+    }
+}
+
+/// The contact law (`contact.law`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LawKind {
+    /// Linear spring-dashpot with a tangential spring of the same stiffness
+    /// (the paper's): `contact.stiffness`, `contact.restitution`.
+    Linear,
+    /// Hertz normal force with Mindlin's tangential stiffness:
+    /// `contact.youngs_modulus`, `contact.poisson_ratio`,
+    /// `contact.restitution`, `contact.tangential_damping`.
+    HertzMindlin,
+}
+
+impl LawKind {
+    /// The `[contact]` keys only this law reads: with the other law they
+    /// are left out of `config.toml` and of the hash, so that adding them
+    /// changed neither for the linear runs made before.
+    pub fn foreign_keys(self) -> &'static [&'static str] {
+        match self {
+            LawKind::Linear => &["law", "youngs_modulus", "poisson_ratio", "tangential_damping"],
+            LawKind::HertzMindlin => &[],
         }
     }
 }
@@ -394,6 +427,9 @@ pub struct Derived {
     pub inertial_time: f64,
     /// Binary collision time of the lightest possible pair.
     pub collision_time: f64,
+    /// The contact law's stiffness scale (`k`; Hertz-Mindlin: its tangent
+    /// stiffness at the reference force, `ContactModel::stiffness`).
+    pub stiffness: f64,
     pub dt: f64,
     /// Steps between time-series rows.
     pub sample_steps: u64,
@@ -422,10 +458,34 @@ impl Config {
         c
     }
 
-    /// FNV-1a hash of the normalised configuration's TOML text: equal for
-    /// configurations that give the same run.
+    /// The TOML text of the configuration without the `[contact]` keys
+    /// its contact law does not read ([`LawKind::foreign_keys`]).
+    pub fn canonical_toml(&self) -> String {
+        let text = toml::to_string(self).expect("config serialises");
+        let foreign = self.contact.law.foreign_keys();
+        if foreign.is_empty() {
+            return text;
+        }
+        let mut section = "";
+        let mut out = String::with_capacity(text.len());
+        for line in text.lines() {
+            if line.starts_with('[') {
+                section = line;
+            }
+            let key = line.split(" = ").next().unwrap_or("");
+            if !(section == "[contact]" && foreign.contains(&key)) {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+        out
+    }
+
+    /// FNV-1a hash of the normalised configuration's TOML text
+    /// ([`Config::canonical_toml`]): equal for configurations that give
+    /// the same run.
     pub fn hash(&self) -> u64 {
-        let text = toml::to_string(&self.normalised()).expect("config serialises");
+        let text = self.normalised().canonical_toml();
         text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
             (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
         })
@@ -456,12 +516,7 @@ impl Config {
 
     pub fn derived(&self) -> Derived {
         let p = &self.particles;
-        let law = crate::contact::LinearSpringDashpot::new(
-            self.contact.stiffness,
-            self.contact.restitution,
-            self.contact.friction,
-            self.contact.clip_tensile,
-        );
+        let law = crate::contact::ContactModel::of(self);
         let m = self.lightest().mass;
         let collision_time = law.collision_time(0.5 * m);
         let dt = if self.run.dt > 0.0 {
@@ -476,6 +531,7 @@ impl Config {
             shear_rate,
             inertial_time,
             collision_time,
+            stiffness: law.stiffness(),
             dt,
             sample_steps: ((self.output.sample_strain * steps_per_strain).round() as u64).max(1),
             measure_steps: self.output.measure_every_steps,
@@ -519,13 +575,17 @@ impl Config {
             out.push(format!(
                 "at particles.aspect_ratio = {} and shear.pressure = {} (in units of k/d) the \
                  contacts' mean overlap is about {:.1} % of d (measured: 0.0015 (alpha/2)^1.5 \
-                 d per 1e-3 k/d of pressure): grains this soft are far from the rigid limit and \
-                 the tail of their overlaps reaches half a diameter, a blow-up; shear.pressure = \
-                 {:.1e} gives about 1 %",
+                 d per 1e-3 k/d of pressure with the linear law): grains this soft are far from \
+                 the rigid limit and the tail of their overlaps reaches half a diameter, a \
+                 blow-up; shear.pressure = {:.1e} gives about 1 %",
                 p.aspect_ratio,
                 self.shear.pressure,
                 100.0 * overlap,
-                self.shear.pressure * 0.01 / overlap
+                // The overlap goes as p (linear) or p^(2/3) (Hertz).
+                match self.contact.law {
+                    LawKind::Linear => self.shear.pressure * 0.01 / overlap,
+                    LawKind::HertzMindlin => self.shear.pressure * (0.01 / overlap).powf(1.5),
+                }
             ));
         }
         out
@@ -537,10 +597,22 @@ impl Config {
     /// `I = 0.1` (alpha 2: 0.0011-0.0021; 8: 0.006-0.012; 15: 0.035-0.048;
     /// 20: 0.047-0.053). A rod's load grows with its volume and its
     /// packing loosens with its length, so each contact carries more.
+    /// With Hertz-Mindlin: the Hertz overlap of two mean spheres under the
+    /// mean force (`k` times the linear law's overlap) this implies.
     pub fn expected_mean_overlap(&self) -> f64 {
         let alpha = self.particles.aspect_ratio.max(2.0);
-        let rigidity = self.shear.pressure * self.particles.diameter / self.contact.stiffness;
-        1.5e-3 * (alpha / 2.0).powf(1.5) * rigidity / 1e-3
+        let d = self.particles.diameter;
+        // The mean contact force the measurement implies, k times the overlap.
+        let force = 1.5 * (alpha / 2.0).powf(1.5) * self.shear.pressure * d * d;
+        match self.contact.law {
+            LawKind::Linear => force / (self.contact.stiffness * d),
+            LawKind::HertzMindlin => {
+                // The Hertz overlap of two mean spheres under that force.
+                let c = &self.contact;
+                let e_star = c.youngs_modulus / (2.0 * (1.0 - c.poisson_ratio * c.poisson_ratio));
+                (force / (4.0 / 3.0 * e_star * (0.25 * d).sqrt())).powf(2.0 / 3.0) / d
+            }
+        }
     }
 
     /// Check every value against its allowed range.

@@ -4,13 +4,19 @@
 use super::keys::KEYS;
 use super::Config;
 
-/// The full default configuration, each value with its comment.
+/// The full default configuration, each value with its comment (the keys
+/// of every contact law included).
 pub fn default_toml() -> String {
-    commented(&Config::default())
+    written(&Config::default(), &[])
 }
 
-/// `config` as TOML with a comment line above every value.
+/// `config` as TOML with a comment line above every value, without the
+/// `[contact]` keys its law does not read (`LawKind::foreign_keys`).
 pub fn commented(config: &Config) -> String {
+    written(config, config.contact.law.foreign_keys())
+}
+
+fn written(config: &Config, foreign: &[&str]) -> String {
     let table = toml::Table::try_from(config).expect("config serialises");
     let mut out = String::from(
         "# rodflow configuration. Units: mean diameter d, density rho and stiffness k are 1.\n\
@@ -20,6 +26,9 @@ pub fn commented(config: &Config) -> String {
     let mut last = "";
     for key in KEYS {
         let (section, name, doc) = (key.section, key.name, key.doc);
+        if section == "contact" && foreign.contains(&name) {
+            continue;
+        }
         if section != last {
             out.push_str(&format!("\n[{section}]\n"));
             last = section;

@@ -621,6 +621,7 @@ fn law_phase<L: ContactLaw, const FULL: bool>(
             velocity: vi - vj,
             step_velocity: step_vi - step_vj,
             reduced_mass: mi * mj / (mi + mj),
+            effective_radius: ri * rj / reach,
             new_contact: M4::from(map(at, |a| !batch[a].touching())),
             prepaid: F4::from_fn(|k| batch[at[k]].prepaid),
         };

@@ -56,6 +56,9 @@ pub struct ContactInput {
     pub step_velocity: DVec3,
     /// Translational reduced mass `m_i m_j / (m_i + m_j)`.
     pub reduced_mass: f64,
+    /// `R_i R_j / (R_i + R_j)` of the two grains' radii (laws whose
+    /// stiffness depends on the curvature read it).
+    pub effective_radius: f64,
     /// The pair was not touching at the previous evaluation.
     pub new_contact: bool,
     /// Fraction of this step's damping window paid by the previous step.
@@ -88,6 +91,7 @@ pub struct ContactLanes {
     pub velocity: V4,
     pub step_velocity: V4,
     pub reduced_mass: F4,
+    pub effective_radius: F4,
     pub new_contact: M4,
     pub prepaid: F4,
 }
@@ -123,6 +127,7 @@ pub trait ContactLaw: Sync + Send {
             velocity: V4::splat(c.velocity),
             step_velocity: V4::splat(c.step_velocity),
             reduced_mass: F4::splat(c.reduced_mass),
+            effective_radius: F4::splat(c.effective_radius),
             new_contact: M4::splat(c.new_contact),
             prepaid: F4::splat(c.prepaid),
         };
@@ -194,7 +199,7 @@ pub fn damping_per_sqrt_mass(stiffness: f64, restitution: f64) -> f64 {
 /// before the next evaluation (`0 < delta < v_n dt`) `1/2 + delta/(v_n dt)`,
 /// the part beyond 1 prepaid; otherwise 1; less what was prepaid.
 #[inline(always)]
-fn damping_window(overlap: F4, vn: F4, new_contact: M4, prepaid: F4, dt: f64) -> (F4, F4) {
+pub(super) fn damping_window(overlap: F4, vn: F4, new_contact: M4, prepaid: F4, dt: f64) -> (F4, F4) {
     let zero = F4::splat(0.0);
     let vdt = vn * dt;
     let q = overlap / vdt;
@@ -288,6 +293,7 @@ mod tests {
             velocity: DVec3::new(0.0, -0.01, 0.0),
             step_velocity: DVec3::new(0.0, -0.01, 0.0),
             reduced_mass: 0.5,
+            effective_radius: 0.25,
             new_contact: false,
             prepaid: 0.0,
         };
@@ -310,6 +316,7 @@ mod tests {
             velocity: DVec3::new(0.0, 1.0, 0.0),
             step_velocity: DVec3::new(0.0, 1.0, 0.0),
             reduced_mass: 0.5,
+            effective_radius: 0.25,
             new_contact: false,
             prepaid: 0.0,
         };
@@ -329,6 +336,7 @@ mod tests {
             velocity: DVec3::ZERO,
             step_velocity: DVec3::ZERO,
             reduced_mass: 0.5,
+            effective_radius: 0.25,
             new_contact: false,
             prepaid: 0.0,
         };

@@ -3,10 +3,14 @@
 //! lives with the list: `neighbour::pair`, `neighbour::history`).
 
 pub mod forces;
+pub mod hertz;
 pub mod kernel;
 pub mod law;
+pub mod model;
 
 pub use crate::neighbour::pair::Pair;
 pub use forces::{evaluate_forces, predict, ContactSums};
 pub use kernel::Measure;
+pub use hertz::HertzMindlin;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};
+pub use model::ContactModel;

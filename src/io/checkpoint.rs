@@ -34,7 +34,8 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// 7: the time-series rows gained `q6` and `layering`.
 /// 8: the observers as a list of registered observables.
 /// 11: `run.max_overlap_ratio` and the contacts' summed overlap.
-pub const FORMAT_VERSION: u32 = 11;
+/// 12: the contact law as a model (`contact.law`, Hertz-Mindlin).
+pub const FORMAT_VERSION: u32 = 12;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
 #[derive(Debug, Error)]

@@ -65,7 +65,7 @@ pub fn without_rattlers(n: usize, edges: &[(usize, usize)], min: u32) -> (usize,
 pub fn contact_stats(sim: &Simulation) -> ContactStats {
     let p = &sim.particles;
     let n = p.len();
-    let mu = sim.law.friction;
+    let mu = sim.law.friction();
     let mut edges = Vec::new();
     let (mut belt, mut sliding, mut zeta_sum, mut zeta_n) = (0usize, 0usize, 0.0, 0usize);
     for (pair, detail) in sim.neighbours.pairs.touching() {

@@ -27,7 +27,7 @@ pub mod stress;
 pub mod timers;
 
 use crate::contact::forces::ForceScratch;
-use crate::contact::{evaluate_forces, predict, ContactSums, LinearSpringDashpot, Measure};
+use crate::contact::{predict, ContactModel, ContactSums, Measure};
 use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::integrate::{self, FirstHalf};
@@ -65,7 +65,7 @@ pub struct Simulation {
     pub(crate) domain: LeesEdwardsBox,
     pub(crate) barostat: Barostat,
     pub(crate) neighbours: NeighbourList,
-    pub(crate) law: LinearSpringDashpot,
+    pub(crate) law: ContactModel,
     pub(crate) dt: f64,
     pub(crate) step: u64,
     pub(crate) time: f64,
@@ -116,7 +116,7 @@ getters! {
     /// The Verlet list with the pairs' tangential history.
     neighbours: NeighbourList;
     /// The contact law.
-    law: LinearSpringDashpot;
+    law: ContactModel;
     /// Contact sums of the last force evaluation.
     contacts: ContactSums;
     /// `sum m v* v*` after the last step.
@@ -164,7 +164,7 @@ impl Simulation {
     pub fn new(
         particles: Particles,
         domain: LeesEdwardsBox,
-        law: LinearSpringDashpot,
+        law: impl Into<ContactModel>,
         barostat: Barostat,
         skin: f64,
         dt: f64,
@@ -174,7 +174,7 @@ impl Simulation {
             domain,
             barostat,
             neighbours: NeighbourList::new(skin),
-            law,
+            law: law.into(),
             dt,
             step: 0,
             time: 0.0,
@@ -192,8 +192,7 @@ impl Simulation {
         sim.particles.update_derived();
         sim.neighbours.build(&sim.particles, &sim.domain)?;
         predict(&mut sim.particles, sim.dt, &mut sim.scratch_pairs);
-        sim.contacts = evaluate_forces(
-            &sim.law,
+        sim.contacts = sim.law.evaluate_forces(
             &mut sim.particles,
             &mut sim.neighbours,
             &sim.domain,
@@ -291,8 +290,7 @@ impl Simulation {
         }
         lap.lap(&mut self.timers.neighbours);
 
-        self.contacts = evaluate_forces(
-            &self.law,
+        self.contacts = self.law.evaluate_forces(
             &mut self.particles,
             &mut self.neighbours,
             &self.domain,

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use glam::{DQuat, DVec3};
-use rodflow::contact::LinearSpringDashpot;
+use rodflow::contact::ContactModel;
 use rodflow::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use rodflow::particles::{Particles, Spherocylinder};
 use rodflow::Simulation;
@@ -22,9 +22,10 @@ pub fn no_barostat() -> Barostat {
 /// A simulation of the given particles in a large periodic box without shear.
 pub fn free_simulation(
     particles: Particles,
-    law: LinearSpringDashpot,
+    law: impl Into<ContactModel>,
     steps_per_collision: f64,
 ) -> Simulation {
+    let law = law.into();
     let m = particles
         .mass()
         .iter()

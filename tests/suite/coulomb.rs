@@ -15,6 +15,7 @@ fn driven(overlap: f64, slip: DVec3) -> ContactInput {
         velocity: slip,
         step_velocity: slip,
         reduced_mass: 0.5,
+        effective_radius: 0.25,
         new_contact: false,
         prepaid: 0.0,
     }

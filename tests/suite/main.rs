@@ -11,6 +11,7 @@ mod config_cases;
 mod conservation;
 mod coulomb;
 mod determinism;
+mod hertz_mindlin;
 mod history;
 mod hostile;
 mod lees_edwards;
