@@ -58,6 +58,9 @@ FULL = [(mu, i) for mu in (0.0, 0.1, 0.5, 1.0) for i in (0.01, 0.03, 0.1)] + [
     (10.0, 0.1),
 ]
 QUICK = [(0.1, 0.1), (0.5, 0.1)]
+# Hertz-Mindlin (`--law hertz_mindlin`): frictionless and mu_p = 0.5, in the
+# quasistatic and the collisional regime.
+HERTZ = [(mu, i) for mu in (0.0, 0.5) for i in (0.01, 0.1)]
 # N1 and N2 are over the imposed p_y (row by row, (sigma_xx - sigma_yy) / p_y
 # and (sigma_yy - sigma_zz) / p_y): means of linear quantities, so that an
 # interval average (rodflow's rows) and an instantaneous value (LAMMPS's
@@ -96,6 +99,13 @@ def rodflow_case(args, mu_p, inertial, seed, work):
         "trajectory.enabled": "true",
         "trajectory.every_strain": args.strain,
     }
+    if args.law == "hertz_mindlin":
+        sets.update({
+            "contact.law": "hertz_mindlin",
+            "contact.youngs_modulus": args.youngs,
+            "contact.poisson_ratio": args.poisson,
+            "contact.tangential_damping": args.tangential_damping,
+        })
     cmd = [args.rodflow, "run", "--out", out, "--quiet"]
     for k, v in sets.items():
         cmd += ["--set", f"{k}={v}"]
@@ -157,9 +167,11 @@ def write_lammps_input(run_dir, work, args):
     contact = config["contact"]
     shear = config["shear"]
     # rodflow's barostat: d ln L_y/dt = g (p_yy - p_y) d / (k t_c), t_c the
-    # collision time of the lightest pair = dt * steps_per_collision.
+    # collision time of the lightest pair = dt * steps_per_collision, k the
+    # law's stiffness scale (Hertz-Mindlin: `run.contact_stiffness`).
     t_c = dt * config["run"]["steps_per_collision"]
-    gain = shear["barostat_gain"] * config["particles"]["diameter"] / (contact["stiffness"] * t_c)
+    k = run.get("contact_stiffness", contact["stiffness"])
+    gain = shear["barostat_gain"] * config["particles"]["diameter"] / (k * t_c)
     every = max(1, round(config["output"]["sample_strain"] / (rate * dt)))
     steps = math.ceil(args.strain / (rate * dt))
     params = os.path.join(work, "params.lmp")
@@ -176,7 +188,12 @@ def write_lammps_input(run_dir, work, args):
             ("skin", config["neighbour"]["skin"]),
             ("every", every),
             ("steps", steps),
-        ]:
+        ] + ([
+            ("law", "hertz"),
+            ("youngs", contact["youngs_modulus"]),
+            ("poisson", contact["poisson_ratio"]),
+            ("xt", contact["tangential_damping"]),
+        ] if contact.get("law") == "hertz_mindlin" else []):
             out.write(f"variable {name} index {value!r}\n")
     return data, params, rate * dt
 
@@ -227,9 +244,10 @@ def lammps_case(args, run_dir, work):
 
 def cache_path(args, case):
     mu_p, inertial, seed = case
+    law = "" if args.law == "linear" else f"{args.law}_E{args.youngs:g}_nu{args.poisson:g}_xt{args.tangential_damping:g}_"
     return os.path.join(
         args.out, "cases",
-        f"n{args.particles}_strain{args.strain:g}_from{args.start:g}_mup{mu_p:g}_I{inertial:g}_seed{seed}.json",
+        f"{law}n{args.particles}_strain{args.strain:g}_from{args.start:g}_mup{mu_p:g}_I{inertial:g}_seed{seed}.json",
     )
 
 
@@ -322,6 +340,13 @@ def main():
                     help="only the cases at this I (repeatable)")
     ap.add_argument("--friction", type=float, action="append",
                     help="only the cases at this mu_p (repeatable)")
+    ap.add_argument("--law", choices=("linear", "hertz_mindlin"), default="linear",
+                    help="the contact law (hertz_mindlin: LAMMPS's hertz/material with "
+                         "tangential mindlin, its own suite of 4 cases)")
+    ap.add_argument("--youngs", type=float, default=100.0, help="hertz_mindlin: E (k/d units)")
+    ap.add_argument("--poisson", type=float, default=0.3, help="hertz_mindlin: nu")
+    ap.add_argument("--tangential-damping", type=float, default=1.0,
+                    help="hertz_mindlin: x_t, the tangential dashpot over the normal one")
     args = ap.parse_args()
     args.seeds = args.seeds or (1 if args.quick else 3)
     args.strain = args.strain or (6.0 if args.quick else 8.0)
@@ -334,7 +359,7 @@ def main():
         link = os.path.join(args.mpich_lib, "libmpi.so.12")
         if not os.path.exists(link):
             os.symlink("/usr/lib/x86_64-linux-gnu/libmpich.so.12", link)
-    suite = QUICK if args.quick else FULL
+    suite = HERTZ if args.law == "hertz_mindlin" else QUICK if args.quick else FULL
     if args.inertial:
         suite = [(mu, i) for (mu, i) in suite if any(math.isclose(i, x) for x in args.inertial)]
     if args.friction:
@@ -365,13 +390,17 @@ def main():
     if args.write_reference:
         with open(args.write_reference, "w", newline="") as f:
             w = csv.writer(f)
+            law = [] if args.law == "linear" else ["law", "youngs_modulus", "poisson_ratio",
+                                                    "tangential_damping"]
             w.writerow(["particles", "strain", "from", "mu_p", "I", "seed", "quantity", "mean",
-                        "stderr"])
+                        "stderr"] + law)
+            extra = [] if args.law == "linear" else [args.law, args.youngs, args.poisson,
+                                                     args.tangential_damping]
             for (mu_p, inertial, seed), _, theirs in sorted(results):
                 for q in QUANTITIES:
                     if q in theirs:
                         w.writerow([args.particles, args.strain, args.start, mu_p, inertial, seed, q,
-                                    repr(theirs[q][0]), repr(theirs[q][1])])
+                                    repr(theirs[q][0]), repr(theirs[q][1])] + extra)
     print(text)
 
 

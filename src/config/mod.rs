@@ -105,7 +105,12 @@ impl LawKind {
     /// changed neither for the linear runs made before.
     pub fn foreign_keys(self) -> &'static [&'static str] {
         match self {
-            LawKind::Linear => &["law", "youngs_modulus", "poisson_ratio", "tangential_damping"],
+            LawKind::Linear => &[
+                "law",
+                "youngs_modulus",
+                "poisson_ratio",
+                "tangential_damping",
+            ],
             LawKind::HertzMindlin => &[],
         }
     }

@@ -33,9 +33,16 @@ pub struct ContactSums {
     pub elastic_energy: f64,
     /// `sum |xi|^2` of the tangential springs discarded at this evaluation
     /// because their contacts opened (full steps only, like the powers).
-    /// [`crate::contact::LinearSpringDashpot::spring_energy`] turns it into
-    /// the energy lost with them.
+    /// [`crate::contact::ContactModel::released_energy`] turns it into the
+    /// energy lost with them.
     pub released_spring: f64,
+    /// `sum prepaid |xi|^2` of the same springs (Hertz-Mindlin: twice their
+    /// energy, `prepaid` holding the stiffness).
+    pub released_weighted: f64,
+    /// `sum` of the laws' `spring_power` (Hertz-Mindlin's spring energy
+    /// made or lost by its stiffness following the overlap; 0 with the
+    /// linear law).
+    pub spring_power: f64,
     pub contacts: u64,
     pub sliding: u64,
     /// Sum over the contacts of the overlap relative to the smaller
@@ -68,6 +75,8 @@ impl ContactSums {
         self.sliding_power += o.sliding_power;
         self.elastic_energy += o.elastic_energy;
         self.released_spring += o.released_spring;
+        self.released_weighted += o.released_weighted;
+        self.spring_power += o.spring_power;
         self.contacts += o.contacts;
         self.sliding += o.sliding;
         self.overlap_sum += o.overlap_sum;

@@ -20,20 +20,24 @@
 //!   if longer than `mu_p |F_n|` it is scaled back to that length and `s`
 //!   set to the elastic part of the scaled force (sliding).
 //!
-//! Damping on the first and last step of a contact is weighted as in the
-//! linear law (`law::damping_window`). Dissipation: `P_coll` is the work
+//! As in LAMMPS, and unlike the linear law, the damping of the first and
+//! last step of a contact is not weighted (Hertz's dashpot grows from zero
+//! with the overlap, as `delta^(1/4)`, so there is no jump to time):
+//! the pair's scalar (`Pair::prepaid`) holds instead the stiffness `k_t` of
+//! the last evaluation. Dissipation: `P_coll` is the work
 //! of the normal dashpot (`(F_el - F_n) v_n`) and, on sticking steps, of
 //! the tangential one (`x_t b v_t . v_t`); `P_slide`, on sliding steps, is
 //! the work of the whole tangential force on the slip minus the change of
 //! the spring's energy (with the stiffness of this step): `mu_p |F_n| |v_t|`
-//! in steady sliding, as in the linear law. What the
-//! balance does not list: the energy `|s|^2 dk_t / 2` that a change of the
-//! overlap puts into or takes from a stretched tangential spring (Mindlin's
-//! spring without the unloading rescale is not conservative), and the
-//! spring's energy when a contact opens (`k_t -> 0` with the overlap, so it
-//! is small). Their size is in validation/hertz/README.md.
+//! in steady sliding, as in the linear law. Mindlin's spring without the
+//! unloading rescale is not conservative: a change of the overlap puts
+//! the energy `|s|^2 dk_t / 2` into a stretched spring or takes it out,
+//! booked as `spring_power` (`-|s|^2 (k_t - k_t') / 2 dt`, `k_t'` of the
+//! last evaluation), and a spring discarded when its contact opens takes
+//! `k_t |s|^2 / 2` with it (`ContactModel::released_energy`): both with
+//! `P_open` in the balance (validation/hertz/README.md has their size).
 
-use super::law::{damping_window, ContactLanes, ContactLaw, OutputLanes};
+use super::law::{ContactLanes, ContactLaw, OutputLanes};
 use crate::lanes::{F4, V4};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -116,12 +120,11 @@ impl ContactLaw for HertzMindlin {
         let zero = F4::splat(0.0);
         let n = c.normal;
         let vn = c.velocity.dot(n);
-        let (weight, prepay_next) = damping_window(c.overlap, vn, c.new_contact, c.prepaid, dt);
         let a = (c.effective_radius * c.overlap).sqrt();
         // (4/3) E* a: the secant stiffness F_el / delta.
         let secant = F4::splat(4.0 / 3.0 * self.normal_modulus) * a;
         let elastic = secant * c.overlap;
-        let b = (self.damping_factor * (c.reduced_mass * secant).sqrt()) * weight;
+        let b = self.damping_factor * (c.reduced_mass * secant).sqrt();
         let mut fn_mag = elastic - b * vn;
         if self.clip_tensile {
             fn_mag = fn_mag.lt(zero).select(zero, fn_mag);
@@ -165,14 +168,19 @@ impl ContactLaw for HertzMindlin {
         let dashpot = damper.dot(vt);
         let sliding_power = sliding.select(work - stored + dashpot, zero);
         let collisional_power = (elastic - fn_mag) * vn + sliding.select(zero, dashpot);
+        // The spring's energy its stiffness change made, |s|^2 (k_t - k_t')/2
+        // with k_t' that of the last evaluation (0 for a new contact, whose
+        // spring is 0), booked as leaving it.
+        let spring_power = -0.5 * s.length_squared() * (kt - c.prepaid) / dt;
         OutputLanes {
             force: fn_mag * n + tangential,
             normal_force: fn_mag,
             collisional_power,
             sliding_power,
             elastic_energy: 0.4 * elastic * c.overlap + 0.5 * xi.length_squared() / kt_safe,
+            spring_power,
             sliding,
-            prepay_next,
+            prepay_next: kt,
         }
     }
 }
@@ -205,7 +213,11 @@ mod tests {
     fn moduli_and_normal_force_are_hertz() {
         let l = law(0.0, 0.0);
         assert_relative_eq!(l.normal_modulus, 100.0 / 1.82, max_relative = 1e-14);
-        assert_relative_eq!(l.shear_modulus, 100.0 / (4.0 * 1.7 * 1.3), max_relative = 1e-14);
+        assert_relative_eq!(
+            l.shear_modulus,
+            100.0 / (4.0 * 1.7 * 1.3),
+            max_relative = 1e-14
+        );
         let mut s = DVec3::ZERO;
         let out = l.evaluate(&input(1e-3, DVec3::ZERO), &mut s, 0.01);
         let f = 4.0 / 3.0 * l.normal_modulus * (0.25f64).sqrt() * 1e-3f64.powf(1.5);
@@ -246,7 +258,10 @@ mod tests {
         let ft = DVec3::new(out.force.x, 0.0, out.force.z);
         assert_relative_eq!(ft.length(), 0.1 * out.normal_force, max_relative = 1e-12);
         assert!(out.sliding_power > 0.0);
-        assert_eq!(out.collisional_power, 0.0, "no normal motion, and it slides");
+        assert_eq!(
+            out.collisional_power, 0.0,
+            "no normal motion, and it slides"
+        );
     }
 
     #[test]
@@ -256,7 +271,8 @@ mod tests {
         let v = DVec3::new(1e-3, 0.0, 0.0);
         let out = l.evaluate(&input(1e-3, v), &mut s, 0.01);
         assert!(!out.sliding);
-        let b = l.damping_factor * (0.5 * 4.0 / 3.0 * l.normal_modulus * (0.25f64 * 1e-3).sqrt()).sqrt();
+        let b = l.damping_factor
+            * (0.5 * 4.0 / 3.0 * l.normal_modulus * (0.25f64 * 1e-3).sqrt()).sqrt();
         assert_relative_eq!(out.collisional_power, b * 1e-6, max_relative = 1e-12);
     }
 }

@@ -429,11 +429,13 @@ fn walk<L: ContactLaw, const AHEAD: bool>(
         let (batch, detail) = (&mut pairs[from..to], &mut details[from..to]);
         touching.len = 0;
         if measure == Measure::Full {
-            sums.released_spring += if p.spheres {
+            let (xi2, weighted) = if p.spheres {
                 geometry::<true, AHEAD, true>(p, domain, batch, &mut touching)
             } else {
                 geometry::<false, AHEAD, true>(p, domain, batch, &mut touching)
             };
+            sums.released_spring += xi2;
+            sums.released_weighted += weighted;
             let records = (b * BATCH, batch, detail);
             let out = (&mut *sums, &mut max_at);
             law_phase::<L, true>(law, p, predicted, domain, dt, records, &touching, out, add);
@@ -487,17 +489,18 @@ fn pad3(a: &[[f64; BATCH]; 3], g: usize, len: usize) -> V4 {
 
 /// Phase 1: the geometry of every pair of the batch. A pair found apart
 /// that was touching has its tangential spring discarded: with `FULL`
-/// ([`Measure::Full`]) the sum of their `|xi|^2` is returned (the contact
-/// law turns it into energy; 0 otherwise: the minimal steps' loop is the
-/// one without it, which carried no floating-point sum from pair to pair).
+/// ([`Measure::Full`]) the sums of their `|xi|^2` and `prepaid |xi|^2` are
+/// returned (the contact law turns one of them into energy; 0 otherwise:
+/// the minimal steps' loop is the one without it, which carried no
+/// floating-point sum from pair to pair).
 #[inline(always)]
 fn geometry<const SPHERES: bool, const AHEAD: bool, const FULL: bool>(
     p: &PairView,
     domain: &LeesEdwardsBox,
     batch: &mut [Pair],
     out: &mut Touching,
-) -> f64 {
-    let mut released = 0.0;
+) -> (f64, f64) {
+    let mut released = (0.0, 0.0);
     let len = batch.len();
     for g in (0..len).step_by(W) {
         let i = p.checked(group_indices(len, g, |k| batch[k].i as usize));
@@ -521,7 +524,9 @@ fn geometry<const SPHERES: bool, const AHEAD: bool, const FULL: bool>(
                 // Apart: clear the record once, then leave its cache line clean.
                 if pair.flags != 0 || pair.prepaid != 0.0 {
                     if FULL {
-                        released += release(pair);
+                        let (xi2, weighted) = release(pair);
+                        released.0 += xi2;
+                        released.1 += weighted;
                     } else {
                         pair.flags = 0;
                         pair.prepaid = 0.0;
@@ -550,16 +555,19 @@ fn geometry<const SPHERES: bool, const AHEAD: bool, const FULL: bool>(
 }
 
 /// Clear the record of a pair that was touching and is apart: its `|xi|^2`
-/// (the spring discarded). Out of line and cold, so that the loop of full
-/// steps keeps the rare branch a branch.
+/// and `prepaid |xi|^2` (the spring discarded: the linear law's energy is
+/// `|xi|^2 / 2k_t`, Hertz-Mindlin's `k_t |s|^2 / 2`, its stiffness in
+/// `prepaid`). Out of line and cold, so that the loop of full steps keeps
+/// the rare branch a branch.
 #[cold]
 #[inline(never)]
-fn release(pair: &mut Pair) -> f64 {
+fn release(pair: &mut Pair) -> (f64, f64) {
     let xi2 = pair.spring.length_squared();
+    let weighted = pair.prepaid * xi2;
     pair.flags = 0;
     pair.prepaid = 0.0;
     pair.spring = DVec3::ZERO;
-    xi2
+    (xi2, weighted)
 }
 
 /// Phase 2: the contact law of the touching pairs of the batch. `FULL`
@@ -653,6 +661,7 @@ fn law_phase<L: ContactLaw, const FULL: bool>(
                 sums.collisional_power += out.collisional_power.0[k];
                 sums.sliding_power += out.sliding_power.0[k];
                 sums.elastic_energy += out.elastic_energy.0[k];
+                sums.spring_power += out.spring_power.0[k];
                 sums.sliding += out.sliding.lane(k) as u64;
             } else {
                 let f = force.to_array();

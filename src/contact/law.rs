@@ -77,6 +77,10 @@ pub struct ContactOutput {
     pub sliding_power: f64,
     /// Elastic energy stored in the normal and tangential springs.
     pub elastic_energy: f64,
+    /// Power leaving the tangential spring other than as the contact
+    /// forces' work (Hertz-Mindlin: its stiffness following the overlap;
+    /// 0 for the linear law).
+    pub spring_power: f64,
     pub sliding: bool,
     /// Fraction of the next step's damping window paid by this one.
     pub prepay_next: f64,
@@ -104,6 +108,7 @@ pub struct OutputLanes {
     pub collisional_power: F4,
     pub sliding_power: F4,
     pub elastic_energy: F4,
+    pub spring_power: F4,
     pub sliding: M4,
     pub prepay_next: F4,
 }
@@ -140,6 +145,7 @@ pub trait ContactLaw: Sync + Send {
             collisional_power: out.collisional_power.0[0],
             sliding_power: out.sliding_power.0[0],
             elastic_energy: out.elastic_energy.0[0],
+            spring_power: out.spring_power.0[0],
             sliding: out.sliding.lane(0),
             prepay_next: out.prepay_next.0[0],
         }
@@ -199,7 +205,13 @@ pub fn damping_per_sqrt_mass(stiffness: f64, restitution: f64) -> f64 {
 /// before the next evaluation (`0 < delta < v_n dt`) `1/2 + delta/(v_n dt)`,
 /// the part beyond 1 prepaid; otherwise 1; less what was prepaid.
 #[inline(always)]
-pub(super) fn damping_window(overlap: F4, vn: F4, new_contact: M4, prepaid: F4, dt: f64) -> (F4, F4) {
+pub(super) fn damping_window(
+    overlap: F4,
+    vn: F4,
+    new_contact: M4,
+    prepaid: F4,
+    dt: f64,
+) -> (F4, F4) {
     let zero = F4::splat(0.0);
     let vdt = vn * dt;
     let q = overlap / vdt;
@@ -257,6 +269,7 @@ impl ContactLaw for LinearSpringDashpot {
             sliding_power,
             elastic_energy: 0.5 * elastic * c.overlap
                 + 0.5 * xi.length_squared() / self.tangential_stiffness,
+            spring_power: zero,
             sliding,
             prepay_next,
         }

@@ -10,7 +10,7 @@ pub mod model;
 
 pub use crate::neighbour::pair::Pair;
 pub use forces::{evaluate_forces, predict, ContactSums};
-pub use kernel::Measure;
 pub use hertz::HertzMindlin;
+pub use kernel::Measure;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};
 pub use model::ContactModel;

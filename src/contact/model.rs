@@ -83,16 +83,14 @@ impl ContactModel {
         }
     }
 
-    /// The elastic energy of the tangential springs discarded when their
-    /// contacts opened, from the sum of their squared lengths
-    /// (`ContactSums::released_spring`). Of Hertz-Mindlin none is booked:
-    /// the spring's stiffness vanishes with the overlap, so at its last
-    /// touching step it holds a small energy, left to the balance's
-    /// residual.
-    pub fn spring_energy(&self, sum_xi2: f64) -> f64 {
+    /// The elastic energy of the tangential springs discarded at the
+    /// evaluation that summed `sums` (their contacts opened): the linear
+    /// law's `sum |xi|^2 / 2k_t`; Hertz-Mindlin's `sum k_t |s|^2 / 2`, with
+    /// the stiffness of each spring's last touching step.
+    pub fn released_energy(&self, sums: &ContactSums) -> f64 {
         match self {
-            ContactModel::Linear(l) => l.spring_energy(sum_xi2),
-            ContactModel::HertzMindlin(_) => 0.0,
+            ContactModel::Linear(l) => l.spring_energy(sums.released_spring),
+            ContactModel::HertzMindlin(_) => 0.5 * sums.released_weighted,
         }
     }
 

@@ -18,10 +18,13 @@ pub struct Pair {
     /// Particle indices; `id[i] < id[j]`.
     pub i: u32,
     pub j: u32,
-    /// Tangential spring force on `i` (the contact history); zero when apart.
+    /// Tangential spring on `i` (the contact history; the linear law's is
+    /// a force, Hertz-Mindlin's a displacement); zero when apart.
     pub spring: DVec3,
-    /// Fraction of the next step's damping window already applied (see
-    /// `contact::law`).
+    /// The law's scalar of the pair: the linear law's fraction of the next
+    /// step's damping window already applied (see `contact::law`);
+    /// Hertz-Mindlin's tangential stiffness at the last evaluation (see
+    /// `contact::hertz`). Zero when apart.
     pub prepaid: f64,
     /// `TOUCHING | SLIDING` bits.
     pub flags: u8,

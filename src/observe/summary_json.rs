@@ -177,6 +177,11 @@ pub struct RunRecord {
     pub averaged_from_strain: Num,
     pub shear_rate: f64,
     pub dt: f64,
+    /// The contact law's stiffness scale, which sets `dt` and the
+    /// barostat's rate (`ContactModel::stiffness`): written for the laws
+    /// other than the linear one (whose scale is `contact.stiffness`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_stiffness: Option<f64>,
     pub threads: usize,
     pub preparation_steps: u64,
     pub preparation_converged: bool,

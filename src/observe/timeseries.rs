@@ -173,7 +173,7 @@ impl Sampler {
         add(&mut self.stress, &stress);
         self.p_coll += sim.contacts.collisional_power;
         self.p_slide += sim.contacts.sliding_power;
-        self.p_open += sim.law.spring_energy(sim.contacts.released_spring) / sim.dt;
+        self.p_open += sim.law.released_energy(&sim.contacts) / sim.dt + sim.contacts.spring_power;
         self.p_box += sim.box_work / sim.dt;
         self.shear_power += stress[0][1] * sim.domain.shear_rate * sim.domain.volume();
         self.contacts += sim.contacts.contacts;

@@ -99,6 +99,8 @@ pub fn summarise(
         averaged_from_strain: averaged_from.into(),
         shear_rate: d.shear_rate,
         dt: sim.dt,
+        contact_stiffness: (config.contact.law != crate::config::LawKind::Linear)
+            .then_some(d.stiffness),
         threads,
         preparation_steps: compression.steps,
         preparation_converged: compression.converged,

@@ -58,8 +58,14 @@ fn restitution_of_the_equation(law: &HertzMindlin, m: f64) -> f64 {
     let dt = law.collision_time(m_eff) / 20_000.0;
     while x >= 0.0 {
         let (k1x, k1v) = (v, accel(x, v));
-        let (k2x, k2v) = (v + 0.5 * dt * k1v, accel(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v));
-        let (k3x, k3v) = (v + 0.5 * dt * k2v, accel(x + 0.5 * dt * k2x, v + 0.5 * dt * k2v));
+        let (k2x, k2v) = (
+            v + 0.5 * dt * k1v,
+            accel(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v),
+        );
+        let (k3x, k3v) = (
+            v + 0.5 * dt * k2v,
+            accel(x + 0.5 * dt * k2x, v + 0.5 * dt * k2v),
+        );
         let (k4x, k4v) = (v + dt * k3v, accel(x + dt * k3x, v + dt * k3v));
         x += dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
         v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
@@ -74,7 +80,10 @@ fn head_on_restitution_is_the_equations_at_every_speed_and_phase() {
         let l = law(e, 0.4, 1.0);
         let expected = restitution_of_the_equation(&l, m);
         // Tsuji's damping gives close to, not exactly, the nominal e.
-        assert!((expected / e - 1.0).abs() < 0.1, "e = {e}: the equation gives {expected}");
+        assert!(
+            (expected / e - 1.0).abs() < 0.1,
+            "e = {e}: the equation gives {expected}"
+        );
         // Relative speeds 4e-3 and 1e-2, about and above the shear's
         // gamma_dot d at I = 0.1 (3e-3): the collision is resolved by 40-50
         // steps (a faster impact is stiffer, and has fewer).
@@ -82,7 +91,7 @@ fn head_on_restitution_is_the_equations_at_every_speed_and_phase() {
             for k in 0..10 {
                 let gap = 0.05 + 0.0001 * k as f64;
                 let (measured, _) = collide(l, speed, gap);
-                // Measured: within -0.50 % to -0.08 % of the equation's.
+                // Measured: within -0.29 % to +0.39 % of the equation's.
                 assert!(
                     (measured / expected - 1.0).abs() < 7.5e-3,
                     "e = {e}, speed {speed}, gap {gap}: measured {measured}, the equation {expected}"
@@ -96,7 +105,10 @@ fn head_on_restitution_is_the_equations_at_every_speed_and_phase() {
 fn elastic_collision_keeps_the_energy() {
     for speed in [2e-3, 5e-3] {
         let (measured, drift) = collide(law(1.0, 0.4, 1.0), speed, 0.05);
-        assert!((measured - 1.0).abs() < 1e-3, "speed {speed}: measured {measured}");
+        assert!(
+            (measured - 1.0).abs() < 1e-3,
+            "speed {speed}: measured {measured}"
+        );
         // Kinetic plus the Hertz energy (2/5) F delta, through the contact.
         assert!(drift < 2e-3, "speed {speed}: energy drift {drift}");
     }
@@ -145,10 +157,16 @@ fn stick_with_mindlin_stiffness_then_slide_at_the_coulomb_limit() {
         let elastic = kt * v * dt * step as f64;
         if elastic <= cap * (1.0 - 1e-12) {
             assert!(!out.sliding, "step {step}: slides below the limit");
-            assert!((ft.x + elastic).abs() < 1e-12 * cap, "step {step}: F_t = -k_t x slip");
+            assert!(
+                (ft.x + elastic).abs() < 1e-12 * cap,
+                "step {step}: F_t = -k_t x slip"
+            );
         } else if elastic > cap * (1.0 + 1e-12) {
             assert!(out.sliding, "step {step}: sticks above the limit");
-            assert!((ft.length() / cap - 1.0).abs() < 1e-12, "|F_t| = mu_p |F_n|");
+            assert!(
+                (ft.length() / cap - 1.0).abs() < 1e-12,
+                "|F_t| = mu_p |F_n|"
+            );
             slid = true;
         }
     }
@@ -171,7 +189,10 @@ fn the_tangential_dashpot_is_inside_the_cap() {
         assert_eq!(out.collisional_power, 0.0);
         if step > 0 {
             let steady = 0.1 * out.normal_force * slip.length();
-            assert!((out.sliding_power / steady - 1.0).abs() < 1e-9, "step {step}");
+            assert!(
+                (out.sliding_power / steady - 1.0).abs() < 1e-9,
+                "step {step}"
+            );
         }
     }
 }

@@ -32,7 +32,11 @@ fn balance(toml: &str, steps: usize) -> Balance {
     let cfg = Config::from_toml(toml).unwrap();
     let (mut sim, _) = prepare::compressed_packing(&cfg, |_| {}).unwrap();
     prepare::start_shear(&mut sim, &cfg);
-    for _ in 0..10_000 {
+    let warm: usize = std::env::var("WARMUP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000);
+    for _ in 0..warm {
         sim.step().unwrap();
     }
     let e0 = energy(&sim);
@@ -55,7 +59,7 @@ fn balance(toml: &str, steps: usize) -> Balance {
         b.work += sim.stress()[0][1] * sim.domain().shear_rate * v * dt;
         b.collisional += c.collisional_power * dt;
         b.sliding += c.sliding_power * dt;
-        b.opening += sim.law().spring_energy(c.released_spring);
+        b.opening += sim.law().released_energy(c) + c.spring_power * dt;
         b.barostat += p * (v - v0);
         b.reported_barostat += sim.box_work();
     }
@@ -123,5 +127,33 @@ fn the_balance_closes_at_high_friction_with_the_opening_contacts() {
             clipped.work
         );
         assert!(clipped.opening < 1e-3 * clipped.work);
+    }
+}
+
+/// Hertz-Mindlin: the same terms, with its tangential dashpot in the
+/// collisional term while sticking, and in the opening term the energy its
+/// spring gains or loses as the stiffness follows the overlap (Mindlin's
+/// spring is not conservative) and the energy a spring takes with it when
+/// its contact opens. Measured: residual +0.22 % (spheres) and +0.04 %
+/// (alpha 2) at mu_p = 0.4, -1.1 % at mu_p = 10 (spheres).
+#[test]
+fn the_balance_closes_with_hertz_mindlin() {
+    for (alpha, mu, tolerance) in [(1.0, 0.4, 5e-3), (2.0, 0.4, 5e-3), (1.0, 10.0, 2e-2)] {
+        let b = balance(
+            &format!(
+                "[particles]\ncount = 300\naspect_ratio = {alpha}\n[contact]\nlaw = \"hertz_mindlin\"\nfriction = {mu}\n"
+            ),
+            30_000,
+        );
+        assert!(
+            b.residual().abs() < tolerance * b.work,
+            "alpha {alpha}, mu_p {mu}: residual {:.3e} of work {:.3e}",
+            b.residual(),
+            b.work
+        );
+        // The stiffness term is not small: -16 % of the work for spheres,
+        // -2 % for alpha = 2 (without it the spheres' balance missed 13 %).
+        assert!(b.opening < -0.01 * b.work, "opening term {:.3e}", b.opening);
+        assert!(b.sliding > 0.02 * b.work && b.collisional > 0.02 * b.work);
     }
 }
