@@ -329,7 +329,8 @@ def main():
     ap.add_argument("--from", dest="start", type=float, default=3.0, help="strain where averages start")
     ap.add_argument("--pressure", type=float, default=1e-3)
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--out", default=os.path.join(ROOT, "validation", "lammps", "last"))
+    ap.add_argument("--out", default=None,
+                    help="default validation/lammps/last (hertz_mindlin: validation/hertz/last)")
     ap.add_argument("--rodflow", default=os.environ.get("RODFLOW"))
     ap.add_argument("--lmp", default=os.environ.get("LMP", shutil.which("lmp") or "lmp"))
     ap.add_argument("--mpich-lib", default=os.environ.get("MPICH_LIB"),
@@ -348,6 +349,11 @@ def main():
     ap.add_argument("--tangential-damping", type=float, default=1.0,
                     help="hertz_mindlin: x_t, the tangential dashpot over the normal one")
     args = ap.parse_args()
+    if args.out is None:
+        sub = "hertz" if args.law == "hertz_mindlin" else "lammps"
+        args.out = os.path.join(ROOT, "validation", sub, "last")
+    if args.quick and args.law != "linear":
+        ap.error("--quick is the linear law's suite")
     args.seeds = args.seeds or (1 if args.quick else 3)
     args.strain = args.strain or (6.0 if args.quick else 8.0)
     if not args.rodflow:

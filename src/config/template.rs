@@ -44,6 +44,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_linear_configuration_hashes_and_writes_as_before_the_contact_laws() {
+        // The hash the version before `contact.law` gave this configuration
+        // (a 300-grain default run, summary.json of 0ffac70's binary): the
+        // linear law's runs kept their hashes and config.toml text.
+        let c = crate::config::overrides::resolve(
+            "",
+            &["particles.count=300".into(), "run.strain=2".into()],
+        )
+        .unwrap();
+        assert_eq!(format!("{:016x}", c.hash()), "6866707210f14f0f");
+        let text = commented(&c);
+        for key in [
+            "law",
+            "youngs_modulus",
+            "poisson_ratio",
+            "tangential_damping",
+        ] {
+            assert!(
+                !text.contains(&format!("\n{key} = ")),
+                "{key} in a linear config.toml"
+            );
+        }
+        let mut h = c.clone();
+        h.contact.law = crate::config::LawKind::HertzMindlin;
+        assert_ne!(h.hash(), c.hash());
+        assert!(commented(&h).contains("\nyoungs_modulus = 100.0\n"));
+    }
+
+    #[test]
     fn every_value_is_documented_and_the_template_parses_back() {
         let table = toml::Table::try_from(Config::default()).unwrap();
         let n: usize = table.values().map(|s| s.as_table().unwrap().len()).sum();

@@ -26,19 +26,21 @@
 //! the pair's scalar (`Pair::prepaid`) holds instead the stiffness `k_t` of
 //! the last evaluation. Dissipation: `P_coll` is the work
 //! of the normal dashpot (`(F_el - F_n) v_n`) and, on sticking steps, of
-//! the tangential one (`x_t b v_t . v_t`); `P_slide`, on sliding steps, is
-//! the work of the whole tangential force on the slip minus the change of
-//! the spring's energy (with the stiffness of this step): `mu_p |F_n| |v_t|`
-//! in steady sliding, as in the linear law. Mindlin's spring without the
-//! unloading rescale is not conservative: a change of the overlap puts
-//! the energy `|s|^2 dk_t / 2` into a stretched spring or takes it out,
-//! booked as `spring_power` (`-|s|^2 (k_t - k_t') / 2 dt`, `k_t'` of the
-//! last evaluation), and a spring discarded when its contact opens takes
-//! `k_t |s|^2 / 2` with it (`ContactModel::released_energy`): both with
-//! `P_open` in the balance (validation/hertz/README.md has their size).
+//! the tangential one (`x_t b v_t . v_t`). The work of the spring's force
+//! on the slip is the trapezoid of the forces applied at the last and this
+//! evaluation (`k_t' s`, `k_t s'`); Mindlin's spring without the unloading
+//! rescale is not conservative, and while sticking that work differs from
+//! the change of its energy `k_t |s|^2 / 2` by the energy the stiffness
+//! change made, `-(k_t - k_t') s.(s - v_t dt) / 2`, booked as
+//! `spring_power` (with `P_open` in the balance); on sliding steps the
+//! rest, plus the dashpot's work, is `P_slide` (`mu_p |F_n| |v_t|` in
+//! steady sliding, as in the linear law). A spring discarded when its
+//! contact opens takes `k_t |s|^2 / 2` with it
+//! (`ContactModel::released_energy`). Without friction the spring is kept
+//! at zero. validation/hertz/README.md has the size of these terms.
 
 use super::law::{ContactLanes, ContactLaw, OutputLanes};
-use crate::lanes::{F4, V4};
+use crate::lanes::{F4, M4, V4};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -151,8 +153,12 @@ impl ContactLaw for HertzMindlin {
         let sliding = trial2.gt(cap * cap);
         let scale = trial2.gt(zero).select(cap / trial2.sqrt(), zero);
         let tangential = sliding.select_v(scale * trial, trial);
-        // The elastic part of the (scaled) force.
-        let xi = sliding.select_v(tangential + damper, trial_elastic);
+        // The elastic part of the (scaled) force; none without friction
+        // (the force is capped to zero: LAMMPS's rule would keep the
+        // dashpot's force in the spring, a spring that never acts).
+        let frictionless = M4::splat(self.friction == 0.0);
+        let none = V4::splat(glam::DVec3::ZERO);
+        let xi = frictionless.select_v(none, sliding.select_v(tangential + damper, trial_elastic));
         let positive = kt.gt(zero);
         *spring = V4 {
             x: positive.select(xi.x / kt, zero),
@@ -160,18 +166,24 @@ impl ContactLaw for HertzMindlin {
             z: positive.select(xi.z / kt, zero),
         };
         let kt_safe = positive.select(kt, F4::splat(1.0));
-        let work = -0.5 * (rotated + xi).dot(vt);
-        let stored = (xi.length_squared() - rotated.length_squared()) / (2.0 * kt_safe * dt);
-        // The dashpot's work on the slip: viscous while sticking; while
-        // sliding part of the Coulomb dissipation (the cap is on the whole
-        // tangential force, so that sliding books -F_t.v_t, never less).
-        let dashpot = damper.dot(vt);
-        let sliding_power = sliding.select(work - stored + dashpot, zero);
+        // Energy: the trapezoid of the elastic forces applied (k_t' s at the
+        // last evaluation, xi now) on the slip, against the change of the
+        // spring energy from k_t' |s|^2/2 to |xi|^2/2k_t. While sticking the
+        // difference is exactly the energy the stiffness change made,
+        // `spring_power` (-(k_t - k_t') s.(s - v_t dt)/2 dt), booked as
+        // leaving the spring; on sliding steps the rest is the Coulomb
+        // truncation's. The dashpot's work on the slip is viscous while
+        // sticking and part of the Coulomb dissipation while sliding (the
+        // cap is on the whole tangential force: sliding books -F_t.v_t).
+        let applied = c.prepaid * s;
+        let work = -0.5 * (applied + xi).dot(vt);
+        let stored =
+            xi.length_squared() / (2.0 * kt_safe * dt) - 0.5 * c.prepaid * s.length_squared() / dt;
+        let spring_power = -0.5 * (kt - c.prepaid) * s.dot(s - F4::splat(dt) * vt) / dt;
+        let dashpot = frictionless.select(zero, damper.dot(vt));
+        let sliding_power =
+            (sliding & !frictionless).select(work - stored - spring_power + dashpot, zero);
         let collisional_power = (elastic - fn_mag) * vn + sliding.select(zero, dashpot);
-        // The spring's energy its stiffness change made, |s|^2 (k_t - k_t')/2
-        // with k_t' that of the last evaluation (0 for a new contact, whose
-        // spring is 0), booked as leaving it.
-        let spring_power = -0.5 * s.length_squared() * (kt - c.prepaid) / dt;
         OutputLanes {
             force: fn_mag * n + tangential,
             normal_force: fn_mag,

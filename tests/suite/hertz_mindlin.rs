@@ -138,13 +138,19 @@ fn stick_with_mindlin_stiffness_then_slide_at_the_coulomb_limit() {
     let kt = 8.0 * l.shear_modulus * a;
     let cap = mu * fn_el;
     let slip = DVec3::new(v, 0.0, 0.0);
-    let input = driven(overlap, slip);
+    let mut input = driven(overlap, slip);
     let mut s = DVec3::ZERO;
     let (mut work, mut dissipated) = (0.0, 0.0);
     let mut slid = false;
     for step in 1..=400 {
         let before = kt * s;
         let out = l.evaluate(&input, &mut s, dt);
+        // The kernel hands the law its stiffness back (`Pair::prepaid`).
+        input.prepaid = out.prepay_next;
+        assert_eq!(
+            out.spring_power, 0.0,
+            "a constant overlap makes no spring energy"
+        );
         assert!((out.normal_force / fn_el - 1.0).abs() < 1e-14);
         let ft = out.force - out.normal_force * DVec3::Y;
         work += -0.5 * (before + ft).dot(slip) * dt;
@@ -174,6 +180,24 @@ fn stick_with_mindlin_stiffness_then_slide_at_the_coulomb_limit() {
 }
 
 #[test]
+fn without_friction_the_tangential_terms_are_zero() {
+    let l = law(0.5, 0.0, 1.0);
+    let mut s = DVec3::ZERO;
+    let mut input = driven(1e-3, DVec3::new(0.2, 0.0, 0.1));
+    for _ in 0..3 {
+        let out = l.evaluate(&input, &mut s, 0.04);
+        input.prepaid = out.prepay_next;
+        assert_eq!(out.force.x, 0.0);
+        assert_eq!(out.force.z, 0.0);
+        assert_eq!(s, DVec3::ZERO, "no spring without friction");
+        assert_eq!(
+            (out.sliding_power, out.spring_power, out.collisional_power),
+            (0.0, 0.0, 0.0)
+        );
+    }
+}
+
+#[test]
 fn the_tangential_dashpot_is_inside_the_cap() {
     // With x_t = 1 the whole tangential force, spring and dashpot, is
     // capped; sliding books all of its work, -F_t . v_t, and steady sliding
@@ -181,8 +205,10 @@ fn the_tangential_dashpot_is_inside_the_cap() {
     let l = law(0.5, 0.1, 1.0);
     let mut s = DVec3::ZERO;
     let slip = DVec3::new(0.2, 0.0, 0.0);
+    let mut input = driven(1e-3, slip);
     for step in 0..5 {
-        let out = l.evaluate(&driven(1e-3, slip), &mut s, 0.04);
+        let out = l.evaluate(&input, &mut s, 0.04);
+        input.prepaid = out.prepay_next;
         let ft = out.force - out.normal_force * DVec3::Y;
         assert!(out.sliding);
         assert!((ft.length() / (0.1 * out.normal_force) - 1.0).abs() < 1e-12);
