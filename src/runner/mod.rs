@@ -214,8 +214,16 @@ fn read_run_config(dir: &Path) -> Option<std::io::Result<String>> {
 
 fn announce(monitor: &mut dyn Monitor, config: &Config, threads: usize) {
     let d = config.derived();
+    let c = &config.contact;
+    let law = match c.law {
+        crate::config::LawKind::Linear => String::new(),
+        crate::config::LawKind::HertzMindlin => format!(
+            ", Hertz-Mindlin (E = {}, nu = {}, x_t = {}; k_ref = {:.4})",
+            c.youngs_modulus, c.poisson_ratio, c.tangential_damping, d.stiffness
+        ),
+    };
     monitor.info(&format!(
-        "{} particles, alpha = {}, mu_p = {}, I = {}: gamma_dot = {:.4e}, dt = {:.4e} (t_c = {:.4}), {} steps, {} threads",
+        "{} particles, alpha = {}, mu_p = {}{law}, I = {}: gamma_dot = {:.4e}, dt = {:.4e} (t_c = {:.4}), {} steps, {} threads",
         config.particles.count,
         config.particles.aspect_ratio,
         config.contact.friction,
