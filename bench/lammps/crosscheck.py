@@ -341,6 +341,8 @@ def main():
                     help="only the cases at this I (repeatable)")
     ap.add_argument("--friction", type=float, action="append",
                     help="only the cases at this mu_p (repeatable)")
+    ap.add_argument("--cached-only", action="store_true",
+                    help="run nothing: tables and reference from the cases already in DIR/cases")
     ap.add_argument("--law", choices=("linear", "hertz_mindlin"), default="linear",
                     help="the contact law (hertz_mindlin: LAMMPS's hertz/material with "
                          "tangential mindlin, its own suite of 4 cases)")
@@ -373,6 +375,8 @@ def main():
     cases = [(mu, i, s) for (mu, i) in suite for s in range(1, args.seeds + 1)]
     # Cheapest (highest I) first: a suite stopped part-way has whole cases.
     cases.sort(key=lambda c: (-c[1], c[0], c[2]))
+    if args.cached_only:
+        cases = [c for c in cases if os.path.exists(cache_path(args, c))]
     print(f"{len(cases)} cases of {args.particles} spheres, strain {args.strain}, "
           f"averaged from {args.start}, {args.jobs} at a time", file=sys.stderr)
     results = []

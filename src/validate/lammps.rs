@@ -9,6 +9,11 @@
 //! with block-averaging errors ([`crate::observe::blocking`], the same
 //! estimator as the script's). rodflow is deterministic, so the runs here
 //! reproduce the rodflow side of the script's table exactly.
+//!
+//! The full suite also holds the Hertz-Mindlin cases
+//! (`validation/hertz/reference.csv`, `crosscheck.py --law hertz_mindlin`:
+//! LAMMPS's `hertz/material` with `tangential mindlin`), whose rows name
+//! the law and its parameters.
 
 use super::{Check, Options, ValidateError};
 use crate::config::{overrides, Config};
@@ -23,6 +28,10 @@ use std::sync::Mutex;
 pub const FULL: &str = include_str!("../../validation/lammps/reference.csv");
 /// LAMMPS's numbers of the quick suite: 2 cases at I = 0.1, one seed.
 pub const QUICK: &str = include_str!("../../validation/lammps/reference-quick.csv");
+/// LAMMPS's numbers of the Hertz-Mindlin suite: mu_p 0 and 0.5 at I 0.01
+/// and 0.1 (part of the full suite; validation/hertz/README.md says how
+/// many seeds each).
+pub const HERTZ: &str = include_str!("../../validation/hertz/reference.csv");
 
 /// The quantities compared, with their relative tolerance beyond the
 /// 3 standard errors. The normal stress differences are over the imposed
@@ -49,17 +58,31 @@ pub struct Case {
     pub mu_p: f64,
     pub inertial: f64,
     pub seed: u64,
+    /// Hertz-Mindlin's Young's modulus, Poisson ratio and tangential
+    /// damping; `None`: the linear law.
+    pub hertz: Option<(f64, f64, f64)>,
 }
 
 impl Case {
     pub fn name(&self) -> String {
-        format!("mup{}_I{}_seed{}", self.mu_p, self.inertial, self.seed)
+        let law = if self.hertz.is_some() { "hertz_" } else { "" };
+        format!("{law}mup{}_I{}_seed{}", self.mu_p, self.inertial, self.seed)
+    }
+
+    /// How the checks name the case's group.
+    fn group(&self) -> String {
+        let law = if self.hertz.is_some() {
+            "Hertz-Mindlin "
+        } else {
+            ""
+        };
+        format!("{law}spheres mu_p = {}, I = {}", self.mu_p, self.inertial)
     }
 
     /// The configuration: the default with the case's values, as
     /// `crosscheck.py` sets them on the command line.
     pub fn config(&self) -> Config {
-        let sets: Vec<String> = [
+        let mut sets: Vec<String> = [
             format!("particles.count={}", self.particles),
             "particles.aspect_ratio=1".into(),
             format!("contact.friction={}", self.mu_p),
@@ -70,6 +93,14 @@ impl Case {
             "trajectory.enabled=false".into(),
         ]
         .into();
+        if let Some((youngs, poisson, xt)) = self.hertz {
+            sets.extend([
+                "contact.law=hertz_mindlin".into(),
+                format!("contact.youngs_modulus={youngs}"),
+                format!("contact.poisson_ratio={poisson}"),
+                format!("contact.tangential_damping={xt}"),
+            ]);
+        }
         overrides::resolve("", &sets).expect("a valid cross-check case")
     }
 }
@@ -95,6 +126,20 @@ pub fn reference(text: &str) -> Result<Vec<(Case, Estimates)>, ValidateError> {
                     message: format!("no number in `{key}`"),
                 })
         };
+        let hertz = match rec.get("law").map(String::as_str) {
+            None | Some("") | Some("linear") => None,
+            Some("hertz_mindlin") => Some((
+                num("youngs_modulus")?,
+                num("poisson_ratio")?,
+                num("tangential_damping")?,
+            )),
+            Some(other) => {
+                return Err(ValidateError::Reference {
+                    line,
+                    message: format!("unknown law `{other}`"),
+                })
+            }
+        };
         let case = Case {
             particles: num("particles")? as usize,
             strain: num("strain")?,
@@ -102,6 +147,7 @@ pub fn reference(text: &str) -> Result<Vec<(Case, Estimates)>, ValidateError> {
             mu_p: num("mu_p")?,
             inertial: num("I")?,
             seed: num("seed")? as u64,
+            hertz,
         };
         let quantity = rec.get("quantity").cloned().unwrap_or_default();
         let value = (num("mean")?, num("stderr")?);
@@ -203,17 +249,21 @@ fn over_seeds(values: &[(f64, f64)]) -> (f64, f64) {
 /// One check per (mu_p, I) and quantity: rodflow's mean over seeds against
 /// LAMMPS's.
 pub fn checks(refs: &[(Case, Estimates)], ours: &[Estimates]) -> Vec<Check> {
-    let mut groups: Vec<((f64, f64), Vec<usize>)> = Vec::new();
+    type Key = (bool, f64, f64);
+    let mut groups: Vec<(Key, Vec<usize>)> = Vec::new();
     for (k, (case, _)) in refs.iter().enumerate() {
-        let key = (case.mu_p, case.inertial);
+        let key = (case.hertz.is_some(), case.mu_p, case.inertial);
         match groups.iter_mut().find(|(g, _)| *g == key) {
             Some((_, v)) => v.push(k),
             None => groups.push((key, vec![k])),
         }
     }
-    groups.sort_by(|a, b| a.0 .0.total_cmp(&b.0 .0).then(a.0 .1.total_cmp(&b.0 .1)));
+    groups.sort_by(|a, b| {
+        let ((ha, ma, ia), (hb, mb, ib)) = (a.0, b.0);
+        ha.cmp(&hb).then(ma.total_cmp(&mb)).then(ia.total_cmp(&ib))
+    });
     let mut out = Vec::new();
-    for ((mu_p, inertial), members) in groups {
+    for (_, members) in groups {
         let c = refs[members[0]].0;
         for &(q, tolerance) in QUANTITIES {
             let pick = |e: &Estimates| e.get(q).copied().unwrap_or((f64::NAN, f64::NAN));
@@ -221,7 +271,7 @@ pub fn checks(refs: &[(Case, Estimates)], ours: &[Estimates]) -> Vec<Check> {
             let b: Vec<(f64, f64)> = members.iter().map(|&k| pick(&refs[k].1)).collect();
             out.push(Check::against_value(
                 super::LAMMPS,
-                format!("spheres mu_p = {mu_p}, I = {inertial}"),
+                c.group(),
                 q,
                 over_seeds(&a),
                 over_seeds(&b),
@@ -245,7 +295,10 @@ pub fn run(
     jobs: usize,
     say: &(dyn Fn(&str) + Sync),
 ) -> Result<Vec<Check>, ValidateError> {
-    let refs = reference(if options.quick { QUICK } else { FULL })?;
+    let mut refs = reference(if options.quick { QUICK } else { FULL })?;
+    if !options.quick {
+        refs.extend(reference(HERTZ)?);
+    }
     say(&format!(
         "LAMMPS cross-check: {} rodflow runs of spheres ({} at a time) into {}",
         refs.len(),
@@ -264,10 +317,27 @@ mod tests {
     fn the_committed_references_parse_and_cover_their_suites() {
         let full = reference(FULL).unwrap();
         let quick = reference(QUICK).unwrap();
+        let hertz = reference(HERTZ).unwrap();
         assert!(!quick.is_empty());
+        // Hertz-Mindlin: 2 frictions x 2 I (1-3 seeds each: the I = 0.01
+        // cases take half an hour of LAMMPS each), each naming its law.
+        let mut groups: Vec<(String, String)> = hertz
+            .iter()
+            .map(|(c, _)| (c.mu_p.to_string(), c.inertial.to_string()))
+            .collect();
+        groups.dedup();
+        assert_eq!(groups.len(), 4, "{groups:?}");
+        assert!(hertz
+            .iter()
+            .all(|(c, _)| c.hertz == Some((100.0, 0.3, 1.0))));
+        assert!(full.iter().all(|(c, _)| c.hertz.is_none()));
+        for (c, _) in &hertz {
+            let config = c.config();
+            assert_eq!(config.contact.law, crate::config::LawKind::HertzMindlin);
+        }
         // Every case has every quantity, the normal stress differences
         // included (the full suite was run again for them, 2026-12-22).
-        for (_, e) in quick.iter().chain(&full) {
+        for (_, e) in quick.iter().chain(&full).chain(&hertz) {
             for (q, _) in QUANTITIES {
                 let &(m, s) = e.get(*q).unwrap_or_else(|| panic!("{q} missing"));
                 assert!(m.is_finite() && s > 0.0, "{q}: {m} +- {s}");
@@ -297,6 +367,7 @@ mod tests {
             mu_p: 0.5,
             inertial: 0.1,
             seed,
+            hertz: None,
         };
         let est = |mu: f64| -> Estimates {
             QUANTITIES
