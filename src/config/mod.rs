@@ -609,14 +609,10 @@ impl Config {
         let d = self.particles.diameter;
         // The mean contact force the measurement implies, k times the overlap.
         let force = 1.5 * (alpha / 2.0).powf(1.5) * self.shear.pressure * d * d;
-        match self.contact.law {
-            LawKind::Linear => force / (self.contact.stiffness * d),
-            LawKind::HertzMindlin => {
-                // The Hertz overlap of two mean spheres under that force.
-                let c = &self.contact;
-                let e_star = c.youngs_modulus / (2.0 * (1.0 - c.poisson_ratio * c.poisson_ratio));
-                (force / (4.0 / 3.0 * e_star * (0.25 * d).sqrt())).powf(2.0 / 3.0) / d
-            }
+        match crate::contact::ContactModel::of(self) {
+            crate::contact::ContactModel::Linear(l) => force / (l.normal_stiffness * d),
+            // The Hertz overlap of two mean spheres under that force.
+            crate::contact::ContactModel::HertzMindlin(h) => h.overlap_under(force, 0.25 * d) / d,
         }
     }
 

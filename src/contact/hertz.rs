@@ -39,7 +39,7 @@
 //! (`ContactModel::released_energy`). Without friction the spring is kept
 //! at zero. validation/hertz/README.md has the size of these terms.
 
-use super::law::{ContactLanes, ContactLaw, OutputLanes};
+use super::law::{rotated_into_plane, tangential_part, ContactLanes, ContactLaw, OutputLanes};
 use crate::lanes::{F4, M4, V4};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -81,8 +81,7 @@ impl HertzMindlin {
         let ln_e = restitution.ln();
         // F = (4/3) E* sqrt(R*) delta^(3/2) with R* = d/4.
         let radius = 0.25 * diameter;
-        let overlap =
-            (reference_force / (4.0 / 3.0 * normal_modulus * radius.sqrt())).powf(2.0 / 3.0);
+        let overlap = hertz_overlap(normal_modulus, radius, reference_force);
         Self {
             normal_modulus,
             shear_modulus: youngs / (4.0 * (2.0 - poisson) * (1.0 + poisson)),
@@ -92,6 +91,12 @@ impl HertzMindlin {
             clip_tensile,
             reference_radius2: radius * overlap,
         }
+    }
+
+    /// The overlap at which a contact of effective radius `radius` carries
+    /// the elastic force `force`.
+    pub fn overlap_under(&self, force: f64, radius: f64) -> f64 {
+        hertz_overlap(self.normal_modulus, radius, force)
     }
 
     /// `2 E* sqrt(R* delta)`, the tangent stiffness `dF_n/d delta` of two
@@ -116,6 +121,11 @@ impl HertzMindlin {
     }
 }
 
+/// `delta` of `F = (4/3) E* sqrt(R*) delta^(3/2)`.
+fn hertz_overlap(normal_modulus: f64, radius: f64, force: f64) -> f64 {
+    (force / (4.0 / 3.0 * normal_modulus * radius.sqrt())).powf(2.0 / 3.0)
+}
+
 impl ContactLaw for HertzMindlin {
     #[inline(always)]
     fn evaluate4(&self, c: &ContactLanes, spring: &mut V4, dt: f64) -> OutputLanes {
@@ -135,14 +145,9 @@ impl ContactLaw for HertzMindlin {
         // The spring, a displacement, rotated into the tangent plane
         // keeping its length.
         let kt = F4::splat(8.0 * self.shear_modulus) * a;
-        let old_len2 = spring.length_squared();
-        let mut s = *spring - spring.dot(n) * n;
-        let proj_len2 = s.length_squared();
-        s = proj_len2
-            .gt(zero)
-            .select_v((old_len2 / proj_len2).sqrt() * s, s);
+        let s = rotated_into_plane(*spring, n);
         let rotated = kt * s;
-        let vt = c.step_velocity - c.step_velocity.dot(n) * n;
+        let vt = tangential_part(c.step_velocity, n);
         let vt_now = c.velocity - vn * n;
         let bt = b * self.tangential_damping;
         let damper = bt * vt_now;

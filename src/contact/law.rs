@@ -205,13 +205,7 @@ pub fn damping_per_sqrt_mass(stiffness: f64, restitution: f64) -> f64 {
 /// before the next evaluation (`0 < delta < v_n dt`) `1/2 + delta/(v_n dt)`,
 /// the part beyond 1 prepaid; otherwise 1; less what was prepaid.
 #[inline(always)]
-pub(super) fn damping_window(
-    overlap: F4,
-    vn: F4,
-    new_contact: M4,
-    prepaid: F4,
-    dt: f64,
-) -> (F4, F4) {
+fn damping_window(overlap: F4, vn: F4, new_contact: M4, prepaid: F4, dt: f64) -> (F4, F4) {
     let zero = F4::splat(0.0);
     let vdt = vn * dt;
     let q = overlap / vdt;
@@ -223,6 +217,24 @@ pub(super) fn damping_window(
     );
     let weight = (natural - prepaid).max(zero);
     (weight, new_contact.select(zero, (natural - 1.0).max(zero)))
+}
+
+/// A tangential spring rotated into the plane normal to `n`, keeping its
+/// length (every law's history follows the contact's tangent plane so).
+#[inline(always)]
+pub(super) fn rotated_into_plane(spring: V4, n: V4) -> V4 {
+    let old_len2 = spring.length_squared();
+    let xi = spring - spring.dot(n) * n;
+    let proj_len2 = xi.length_squared();
+    proj_len2
+        .gt(F4::splat(0.0))
+        .select_v((old_len2 / proj_len2).sqrt() * xi, xi)
+}
+
+/// The part of `v` normal to `n`.
+#[inline(always)]
+pub(super) fn tangential_part(v: V4, n: V4) -> V4 {
+    v - v.dot(n) * n
 }
 
 impl ContactLaw for LinearSpringDashpot {
@@ -240,15 +252,9 @@ impl ContactLaw for LinearSpringDashpot {
         }
         let collisional_power = (elastic - fn_mag) * vn;
 
-        // Rotate the spring into the current tangent plane, keeping its length.
-        let old_len2 = spring.length_squared();
-        let mut xi = *spring - spring.dot(n) * n;
-        let proj_len2 = xi.length_squared();
-        xi = proj_len2
-            .gt(zero)
-            .select_v((old_len2 / proj_len2).sqrt() * xi, xi);
+        let mut xi = rotated_into_plane(*spring, n);
         let rotated = xi;
-        let vt = c.step_velocity - c.step_velocity.dot(n) * n;
+        let vt = tangential_part(c.step_velocity, n);
         xi = xi - F4::splat(self.tangential_stiffness * dt) * vt;
         let cap = self.friction * fn_mag.abs();
         let trial2 = xi.length_squared();

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use glam::{DQuat, DVec3};
-use rodflow::contact::ContactModel;
+use rodflow::contact::{ContactInput, ContactModel};
 use rodflow::domain::{Barostat, BarostatMode, LeesEdwardsBox};
 use rodflow::particles::{Particles, Spherocylinder};
 use rodflow::Simulation;
@@ -54,4 +54,18 @@ pub fn binary_pair(alpha: f64, axis: DVec3, gap: f64, speed: f64) -> Particles {
 /// Total energy: kinetic (translation + rotation) and elastic.
 pub fn total_energy(sim: &Simulation) -> f64 {
     sim.kinetic_energy() + sim.rotational_energy() + sim.contacts().elastic_energy
+}
+
+/// A lasting contact with normal `y`, no normal motion, slipping at `slip`.
+pub fn driven(overlap: f64, slip: DVec3) -> ContactInput {
+    ContactInput {
+        overlap,
+        normal: DVec3::Y,
+        velocity: slip,
+        step_velocity: slip,
+        reduced_mass: 0.5,
+        effective_radius: 0.25,
+        new_contact: false,
+        prepaid: 0.0,
+    }
 }

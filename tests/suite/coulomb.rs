@@ -4,22 +4,9 @@
 //! sticking, and the work put into the contact equals the stored spring
 //! energy plus the dissipated sliding work at every step.
 
+use crate::common::driven;
 use glam::DVec3;
-use rodflow::contact::{ContactInput, ContactLaw, LinearSpringDashpot};
-
-/// A lasting contact with normal `y`, no normal motion, slipping at `slip`.
-fn driven(overlap: f64, slip: DVec3) -> ContactInput {
-    ContactInput {
-        overlap,
-        normal: DVec3::Y,
-        velocity: slip,
-        step_velocity: slip,
-        reduced_mass: 0.5,
-        effective_radius: 0.25,
-        new_contact: false,
-        prepaid: 0.0,
-    }
-}
+use rodflow::contact::{ContactLaw, LinearSpringDashpot};
 
 #[test]
 fn stick_then_slide_at_the_coulomb_limit() {

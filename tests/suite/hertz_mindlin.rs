@@ -4,11 +4,9 @@
 //! collision keeps the energy; a driven contact sticks with Mindlin's
 //! stiffness and slides at the Coulomb limit, with every joule accounted.
 
-use crate::common;
-
-use common::{binary_pair, free_simulation, total_energy};
+use crate::common::{binary_pair, driven, free_simulation, total_energy};
 use glam::DVec3;
-use rodflow::contact::{ContactInput, ContactLaw, HertzMindlin};
+use rodflow::contact::{ContactLaw, HertzMindlin};
 use std::f64::consts::PI;
 
 /// E = 100, nu = 0.3; the time scale of the force 1e-3 between unit spheres.
@@ -111,20 +109,6 @@ fn elastic_collision_keeps_the_energy() {
         );
         // Kinetic plus the Hertz energy (2/5) F delta, through the contact.
         assert!(drift < 2e-3, "speed {speed}: energy drift {drift}");
-    }
-}
-
-/// A lasting contact with normal `y`, no normal motion, slipping at `slip`.
-fn driven(overlap: f64, slip: DVec3) -> ContactInput {
-    ContactInput {
-        overlap,
-        normal: DVec3::Y,
-        velocity: slip,
-        step_velocity: slip,
-        reduced_mass: 0.5,
-        effective_radius: 0.25,
-        new_contact: false,
-        prepaid: 0.0,
     }
 }
 
