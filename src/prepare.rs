@@ -12,9 +12,9 @@
 //! 4. switch on the shear: velocities get the mean profile `gamma_dot y x`,
 //!    the barostat controls `L_y` only, and clocks restart at zero.
 
-use crate::config::{BoxControl, Config};
+use crate::config::Config;
 use crate::contact::ContactModel;
-use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+use crate::domain::{BoxControl, LeesEdwardsBox};
 use crate::error::SimError;
 use crate::geometry::closest_points;
 use crate::particles::{Particles, Spherocylinder};
@@ -142,61 +142,17 @@ pub fn place(
     Ok((particles, domain))
 }
 
-/// The barostat of a configuration, in mode `mode`.
-pub fn barostat(config: &Config, mode: BarostatMode) -> Barostat {
-    let d = config.derived();
-    Barostat {
-        mode,
-        target: config.shear.pressure,
-        gain: config.shear.barostat_gain,
-        rate_scale: config.particles.diameter / (d.stiffness * d.collision_time)
-            * crate::domain::barostat::long_rod_factor(config.particles.aspect_ratio),
-        fast_compression: None,
-        target_ly: 0.0,
-        ramp_rate: 0.0,
-    }
-}
-
-/// `L_y` changes by at most this fraction per unit strain on its way to an
-/// imposed volume (`shear.control = "volume"`): slower than the shear, so
-/// the packing dilates or compacts through flowing states.
-pub const VOLUME_RAMP_PER_STRAIN: f64 = 0.1;
-
-/// The box control of the shear (`shear.control`) for a packing `sim`
-/// about to be sheared.
-pub fn shear_box_control(config: &Config, sim: &Simulation) -> Barostat {
-    match config.shear.control {
-        BoxControl::Pressure => barostat(config, BarostatMode::Y),
-        BoxControl::Volume => {
-            let phi = config.shear.volume_fraction;
-            let d = &sim.domain;
-            let target_ly = if phi > 0.0 {
-                sim.particles.total_volume() / (phi * d.lx * d.lz)
-            } else {
-                d.ly
-            };
-            Barostat {
-                target_ly,
-                ramp_rate: VOLUME_RAMP_PER_STRAIN * config.derived().shear_rate,
-                ..barostat(config, BarostatMode::Volume)
-            }
-        }
-    }
-}
-
 /// The dilute placed packing with the compression barostat switched on
 /// (steps 1-2), ready for [`Compressor`].
 pub fn initial_packing(config: &Config) -> Result<Simulation, SimError> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.run.seed);
     let (particles, domain) = place(config, &mut rng)?;
     let d = config.derived();
-    let mut baro = barostat(config, BarostatMode::Isotropic);
-    baro.fast_compression = Some(config.preparation.compression_rate / d.inertial_time);
     let mut sim = Simulation::new(
         particles,
         domain,
         ContactModel::of(config),
-        baro,
+        BoxControl::for_compression(config),
         config.neighbour.skin,
         d.dt,
     )?;
@@ -264,7 +220,7 @@ impl Compressor {
     fn after_step(&mut self, sim: &mut Simulation) -> Result<Option<Compression>, SimError> {
         let p = sim.pressure();
         if p >= self.target {
-            sim.barostat.fast_compression = None;
+            sim.box_control.end_fast_compression();
         }
         self.p_sum += p;
         self.ke_sum += sim.kinetic_energy() + sim.rotational_energy;
@@ -276,7 +232,7 @@ impl Compressor {
         let w = self.window as f64;
         let (p_mean, ke_mean) = (self.p_sum / w, self.ke_sum / w / sim.particles.len() as f64);
         (self.p_sum, self.ke_sum, self.in_window) = (0.0, 0.0, 0);
-        let converged = sim.barostat.fast_compression.is_none()
+        let converged = !sim.box_control.compressing_fast()
             && (p_mean / self.target - 1.0).abs() < self.pressure_tolerance
             && ke_mean < self.kinetic_limit;
         if converged || sim.step >= self.max_steps {
@@ -315,7 +271,7 @@ pub fn start_shear(sim: &mut Simulation, config: &Config) {
     let d = config.derived();
     sim.domain.shear_rate = d.shear_rate;
     sim.domain.offset = 0.0;
-    sim.barostat = shear_box_control(config, sim);
+    sim.box_control = BoxControl::for_shear(config, sim.particles.total_volume(), &sim.domain);
     for (x, v) in sim.particles.pos.iter().zip(sim.particles.vel.iter_mut()) {
         v.x += d.shear_rate * x.y;
     }

@@ -823,7 +823,7 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
         let s = &outcome.summary;
         let get = |k: &str| s.column(k).mean.get();
         let err = |k: &str| s.column(k).stderr.get();
-        let p = outcome.simulation.barostat.target;
+        let p = outcome.config.shear.pressure;
         // `+- ?` where the window was too short for an error bar.
         let pm = |mean: f64, e: f64, digits: usize| {
             if e.is_finite() {

@@ -121,7 +121,7 @@ impl LawKind {
 pub struct ShearConfig {
     pub inertial_number: f64,
     pub pressure: f64,
-    pub control: BoxControl,
+    pub control: ControlKind,
     pub barostat_gain: f64,
     pub volume_fraction: f64,
 }
@@ -131,7 +131,7 @@ impl Default for ShearConfig {
         Self {
             inertial_number: 0.1,
             pressure: 1e-3,
-            control: BoxControl::Pressure,
+            control: ControlKind::Pressure,
             barostat_gain: 1.0,
             volume_fraction: 0.0,
         }
@@ -141,7 +141,7 @@ impl Default for ShearConfig {
 /// What holds the box during the shear (`shear.control`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum BoxControl {
+pub enum ControlKind {
     /// Imposed normal stress: the barostat adjusts `L_y` so that
     /// `<p_yy> = p_y` (the paper's).
     Pressure,
@@ -576,7 +576,7 @@ impl Config {
             ));
         }
         let overlap = self.expected_mean_overlap();
-        if overlap > SOFT_MEAN_OVERLAP && self.shear.control == BoxControl::Pressure {
+        if overlap > SOFT_MEAN_OVERLAP && self.shear.control == ControlKind::Pressure {
             out.push(format!(
                 "at particles.aspect_ratio = {} and shear.pressure = {} (in units of k/d) the \
                  contacts' mean overlap is about {:.1} % of d (measured: 0.0015 (alpha/2)^1.5 \
@@ -672,7 +672,7 @@ impl Config {
                 ),
             });
         }
-        if s.control == BoxControl::Pressure && s.volume_fraction != 0.0 {
+        if s.control == ControlKind::Pressure && s.volume_fraction != 0.0 {
             return Err(ConfigError::OutOfRange {
                 key: "shear.volume_fraction".into(),
                 value: s.volume_fraction.to_string(),

@@ -35,7 +35,8 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// 8: the observers as a list of registered observables.
 /// 11: `run.max_overlap_ratio` and the contacts' summed overlap.
 /// 12: the contact law as a model (`contact.law`, Hertz-Mindlin).
-pub const FORMAT_VERSION: u32 = 12;
+/// 13: the box control as a model (`BoxControl`: barostat, imposed volume).
+pub const FORMAT_VERSION: u32 = 13;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 
 #[derive(Debug, Error)]

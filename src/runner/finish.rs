@@ -133,5 +133,6 @@ pub fn summarise(
         rows: state.rows,
         summary,
         simulation: state.sim,
+        config: config.clone(),
     })
 }

@@ -128,6 +128,8 @@ pub struct Outcome {
     pub rows: Vec<Row>,
     pub summary: Summary,
     pub simulation: Simulation,
+    /// The configuration it ran with (a resumed run's, with its `--set`s).
+    pub config: Config,
 }
 
 /// Run `config` writing into `out` (created if missing).

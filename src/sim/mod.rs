@@ -28,7 +28,7 @@ pub mod timers;
 
 use crate::contact::forces::ForceScratch;
 use crate::contact::{predict, ContactModel, ContactSums, Measure};
-use crate::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+use crate::domain::{BoxControl, LeesEdwardsBox, Sides};
 use crate::error::SimError;
 use crate::integrate::{self, FirstHalf};
 use crate::neighbour::NeighbourList;
@@ -63,7 +63,7 @@ pub const OVERLAP_CEILING: f64 = 0.5;
 pub struct Simulation {
     pub(crate) particles: Particles,
     pub(crate) domain: LeesEdwardsBox,
-    pub(crate) barostat: Barostat,
+    pub(crate) box_control: BoxControl,
     pub(crate) neighbours: NeighbourList,
     pub(crate) law: ContactModel,
     pub(crate) dt: f64,
@@ -112,7 +112,8 @@ getters! {
     particles: Particles;
     /// The Lees-Edwards box (lengths, image offset, shear rate).
     domain: LeesEdwardsBox;
-    barostat: Barostat;
+    /// What holds the box (barostat, imposed volume, nothing).
+    box_control: BoxControl;
     /// The Verlet list with the pairs' tangential history.
     neighbours: NeighbourList;
     /// The contact law.
@@ -165,14 +166,14 @@ impl Simulation {
         particles: Particles,
         domain: LeesEdwardsBox,
         law: impl Into<ContactModel>,
-        barostat: Barostat,
+        box_control: BoxControl,
         skin: f64,
         dt: f64,
     ) -> Result<Self, SimError> {
         let mut sim = Simulation {
             particles,
             domain,
-            barostat,
+            box_control,
             neighbours: NeighbourList::new(skin),
             law: law.into(),
             dt,
@@ -209,9 +210,10 @@ impl Simulation {
         self.max_overlap_ratio = ratio;
     }
 
-    /// Change the pressure the barostat holds (`shear.pressure`).
+    /// Change the pressure the barostat holds (`shear.pressure`; no
+    /// effect on other box controls).
     pub fn set_target_pressure(&mut self, p: f64) {
-        self.barostat.target = p;
+        self.box_control.set_target_pressure(p);
     }
 
     /// Rebuild the neighbour list now (a benchmark's stage; the step
@@ -383,19 +385,21 @@ impl Simulation {
     /// and that pressure. The step applies them to the positions in its
     /// drift pass (`integrate::FirstHalf::rescale`) and then to the box.
     fn box_rescaling(&self) -> (Option<glam::DVec3>, f64) {
-        let p = match self.barostat.mode {
-            BarostatMode::Off => return (None, 0.0),
-            BarostatMode::Y | BarostatMode::Volume => self.pressure_yy(),
-            BarostatMode::Isotropic => self.pressure(),
+        let Some(sides) = self.box_control.sides() else {
+            return (None, 0.0);
         };
-        let rate = self.barostat.strain_rate(p, self.domain.ly, self.dt);
+        let p = match sides {
+            Sides::Y => self.pressure_yy(),
+            Sides::All => self.pressure(),
+        };
+        let rate = self.box_control.strain_rate(p, self.domain.ly, self.dt);
         if rate == 0.0 {
             return (None, p);
         }
         let s = (rate * self.dt).exp();
-        let scale = match self.barostat.mode {
-            BarostatMode::Y | BarostatMode::Volume => glam::DVec3::new(1.0, s, 1.0),
-            _ => glam::DVec3::splat(s),
+        let scale = match sides {
+            Sides::Y => glam::DVec3::new(1.0, s, 1.0),
+            Sides::All => glam::DVec3::splat(s),
         };
         (Some(scale), p)
     }

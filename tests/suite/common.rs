@@ -3,20 +3,12 @@
 
 use glam::{DQuat, DVec3};
 use rodflow::contact::{ContactInput, ContactModel};
-use rodflow::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+use rodflow::domain::{BoxControl, LeesEdwardsBox};
 use rodflow::particles::{Particles, Spherocylinder};
 use rodflow::Simulation;
 
-pub fn no_barostat() -> Barostat {
-    Barostat {
-        mode: BarostatMode::Off,
-        target: 1.0,
-        gain: 0.0,
-        rate_scale: 0.0,
-        fast_compression: None,
-        target_ly: 0.0,
-        ramp_rate: 0.0,
-    }
+pub fn no_barostat() -> BoxControl {
+    BoxControl::Fixed
 }
 
 /// A simulation of the given particles in a large periodic box without shear.

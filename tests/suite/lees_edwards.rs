@@ -126,7 +126,7 @@ fn spheres() {
 fn crossing_the_boundary_is_continuous() {
     use glam::{DQuat, DVec3};
     use rodflow::contact::LinearSpringDashpot;
-    use rodflow::domain::{Barostat, BarostatMode, LeesEdwardsBox};
+    use rodflow::domain::{BoxControl, LeesEdwardsBox};
     use rodflow::particles::{Particles, Spherocylinder};
     let (ly, gd) = (20.0, 0.05);
     let shape = Spherocylinder::new(1.0, 1.0, 1.0);
@@ -149,15 +149,7 @@ fn crossing_the_boundary_is_continuous() {
     let v0 = p.vel()[0] + DVec3::new(0.0, 0.01, 0.0);
     p.set_velocity(0, v0);
     let domain = LeesEdwardsBox::new(20.0, ly, 20.0, gd);
-    let baro = Barostat {
-        mode: BarostatMode::Off,
-        target: 1.0,
-        gain: 0.0,
-        rate_scale: 0.0,
-        fast_compression: None,
-        target_ly: 0.0,
-        ramp_rate: 0.0,
-    };
+    let baro = BoxControl::Fixed;
     let law = LinearSpringDashpot::new(1.0, 0.5, 0.4, false);
     let dt = 0.05;
     let mut sim = Simulation::new(p, domain, law, baro, 0.2, dt).unwrap();

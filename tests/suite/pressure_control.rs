@@ -173,7 +173,7 @@ fn step_response() {
             sim.step().unwrap();
         }
         let (mut a, mut b) = (sim.clone(), sim.clone());
-        let target = 1.2 * b.barostat().target;
+        let target = 1.2 * b.box_control().target_pressure().unwrap();
         b.set_target_pressure(target);
         for m in mean.iter_mut() {
             a.step().unwrap();
