@@ -71,8 +71,9 @@ pub fn summarise(
         monitor.warn(w);
     }
     summary.ordered = verdict.is_some();
-    if let Some(o) = &state.observers {
-        let files = o
+    if let Some(shear) = state.phase.shear() {
+        let files = shear
+            .observers
             .write(out, averaged_from, config)
             .map_err(RunError::io(format!(
                 "writing the observables in {}",

@@ -33,7 +33,7 @@ use crate::prepare::{self, Compression, Compressor};
 use crate::sim::Simulation;
 use operations::{Context, Operations};
 pub use resume::{resumable_change, resume};
-use state::{Phase, RunState, Schedule};
+use state::{Phase, RunState, Schedule, Shear};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -160,10 +160,8 @@ pub fn run_with(
             phase: Phase::Compressing(Compressor::new(config, 0)),
             sim,
             compression: None,
-            schedule: None,
             sampler: Sampler::default(),
             rows: Vec::new(),
-            observers: None,
             trajectory: None,
             steps: 0,
         };
@@ -174,8 +172,8 @@ pub fn run_with(
 fn describe(state: &RunState) -> String {
     match &state.phase {
         Phase::Compressing(_) => "compressing".into(),
-        Phase::Shearing => format!("shearing, strain {:.4}", state.sim.strain),
-        Phase::Finished => format!("finished at strain {:.4}", state.sim.strain),
+        Phase::Shearing(_) => format!("shearing, strain {:.4}", state.sim.strain),
+        Phase::Finished(_) => format!("finished at strain {:.4}", state.sim.strain),
     }
 }
 
@@ -277,7 +275,7 @@ fn drive(
     loop {
         let mut force_save = false;
         match &mut state.phase {
-            Phase::Finished => break,
+            Phase::Finished(_) => break,
             Phase::Compressing(compressor) => {
                 let done = compressor
                     .advance(&mut state.sim)
@@ -288,9 +286,10 @@ fn drive(
                     report_compression(monitor, &report);
                     prepare::start_shear(&mut state.sim, &state.config);
                     state.compression = Some(report);
-                    state.schedule = Some(Schedule::new(&state.config, &state.sim));
-                    state.observers = Some(Observers::new(&state.config));
-                    state.phase = Phase::Shearing;
+                    state.phase = Phase::Shearing(Shear {
+                        schedule: Schedule::new(&state.config, &state.sim),
+                        observers: Observers::new(&state.config),
+                    });
                     let session = (Instant::now(), state.sim.step, state.sim.strain);
                     let ctx =
                         &mut Context::new(&mut state, out, monitor, &last_checkpoint, session);
@@ -300,10 +299,10 @@ fn drive(
                     monitor.preparing(&state.sim);
                 }
             }
-            Phase::Shearing => {
+            Phase::Shearing(shear) => {
+                let schedule = shear.schedule;
                 let session =
                     *shear_wall.get_or_insert((Instant::now(), state.sim.step, state.sim.strain));
-                let schedule = state.schedule.expect("shearing has a schedule");
                 let measure = if ops.measured(state.sim.step + 1, &schedule) {
                     Measure::Full
                 } else {
@@ -317,7 +316,7 @@ fn drive(
                 let finished = ops.after_step(s, ctx)?;
                 state.sim.timers.observers += observing.elapsed().as_secs_f64();
                 if finished {
-                    state.phase = Phase::Finished;
+                    state.phase = state.phase.finished();
                     force_save = true;
                 }
             }
@@ -332,7 +331,7 @@ fn drive(
             last_checkpoint = Some(save(&state, out, &mut ops)?);
             last_save = Instant::now();
         }
-        if interrupted && state.phase != Phase::Finished {
+        if interrupted && !state.phase.is_finished() {
             monitor.finished();
             return Err(RunError::Interrupted {
                 dir: out.to_path_buf(),

@@ -182,7 +182,9 @@ impl Operations {
 
     /// Run the operations whose triggers fire at the start of shear.
     pub fn at_shear_start(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
-        let schedule = ctx.state.schedule.expect("shearing has a schedule");
+        let Some(schedule) = ctx.state.schedule() else {
+            return Ok(());
+        };
         for (trigger, op) in &mut self.list {
             if trigger.fires(Moment::ShearStart, &schedule) {
                 op.run(ctx)?;
@@ -196,7 +198,9 @@ impl Operations {
     pub fn after_step(&mut self, step: u64, ctx: &mut Context<'_>) -> Result<bool, RunError> {
         for (trigger, op) in &mut self.list {
             // The schedule as it is now: the stop rule may move its end.
-            let schedule = ctx.state.schedule.expect("shearing has a schedule");
+            let Some(schedule) = ctx.state.schedule() else {
+                break;
+            };
             let at = Moment::Step {
                 step,
                 finished: ctx.finished,
@@ -224,8 +228,8 @@ impl Operation for Accumulate {
     fn run(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let state = &mut *ctx.state;
         state.sampler.accumulate(&state.sim);
-        if let Some(o) = state.observers.as_mut() {
-            o.observe(&state.sim, &state.config);
+        if let Some(shear) = state.phase.shear_mut() {
+            shear.observers.observe(&state.sim, &state.config);
         }
         Ok(())
     }
@@ -286,15 +290,14 @@ impl Operation for TimeSeries {
             .map_err(|e| super::blow_up(e, "shear", ctx.last_checkpoint, ctx.out, state.sim.dt))?;
         let row = state.sampler.row(&state.sim, &state.config);
         self.write(&row)?;
-        let schedule = state.schedule.expect("shearing has a schedule");
+        let end = state.schedule().map_or(state.sim.step, |s| s.end);
         let d = state.config.derived();
         let (started, step0, strain0) = ctx.session;
         let s = state.sim.step;
         let elapsed = started.elapsed().as_secs_f64();
         ctx.monitor.shearing(&Progress {
             strain: state.sim.strain,
-            target_strain: state.sim.strain
-                + schedule.end.saturating_sub(s) as f64 * d.shear_rate * d.dt,
+            target_strain: state.sim.strain + end.saturating_sub(s) as f64 * d.shear_rate * d.dt,
             mu: row[col::mu],
             p_yy: row[col::p_yy],
             particle_steps_per_second: state.sim.particles.len() as f64 * (s - step0) as f64
@@ -325,10 +328,9 @@ impl Operation for StopRule {
             && !crate::observe::summary::Precision::of(&state.rows, config)
                 .meets(config.run.target_stderr)
             && state
-                .schedule
-                .as_mut()
-                .expect("shearing has a schedule")
-                .extend(config, &state.sim);
+                .phase
+                .shear_mut()
+                .is_some_and(|s| s.schedule.extend(config, &state.sim));
         ctx.finished = !go_on;
         Ok(())
     }

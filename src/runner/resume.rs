@@ -121,7 +121,7 @@ pub fn resume(
         ));
         let changed = state.config != config.normalised();
         apply_changes(&mut state, &config);
-        if state.phase == Phase::Finished {
+        if state.phase.is_finished() {
             monitor.info(&format!(
                 "the run is finished at strain {:.4}; extend it with --set run.strain=... \
                  (summary.json is written again)",
@@ -189,21 +189,23 @@ fn apply_changes(state: &mut RunState, config: &Config) {
         || old.run.target_stderr != new.run.target_stderr
         || old.run.max_strain != new.run.max_strain;
     if reschedule {
-        match state.phase {
+        match &mut state.phase {
             Phase::Compressing(_) => {}
-            Phase::Shearing => {
-                state.schedule = Some(Schedule::resumed(config, &state.sim, state.schedule))
+            Phase::Shearing(shear) => {
+                shear.schedule = Schedule::resumed(config, &state.sim, shear.schedule)
             }
-            Phase::Finished => {
-                let s = Schedule::resumed(config, &state.sim, state.schedule);
+            Phase::Finished(shear) => {
+                let s = Schedule::resumed(config, &state.sim, shear.schedule);
                 // A run that already meets a (new) error-bar target stays
                 // finished.
                 let met = config.run.target_stderr > 0.0
                     && state.sim.strain >= config.run.strain
                     && summary::Precision::of(&state.rows, config).meets(config.run.target_stderr);
                 if s.end > state.sim.step && !met {
-                    state.phase = Phase::Shearing;
-                    state.schedule = Some(s);
+                    // Once per resume: the observers go on from where they were.
+                    let mut reopened = shear.clone();
+                    reopened.schedule = s;
+                    state.phase = Phase::Shearing(reopened);
                 }
             }
         }

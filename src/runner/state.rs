@@ -38,11 +38,54 @@ impl crate::io::checkpoint::Consistent for RunState {
     }
 }
 
+/// Where a run is. The shear's schedule and observers exist from the start
+/// of shear on, so they are part of the phases that have them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Phase {
     Compressing(Compressor),
-    Shearing,
-    Finished,
+    Shearing(Shear),
+    /// Finished; resumed with more strain it shears on with the same
+    /// schedule grid and observers.
+    Finished(Shear),
+}
+
+/// What the shear phase has beyond the simulation: its output schedule
+/// and its distribution observers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Shear {
+    pub schedule: Schedule,
+    pub observers: Observers,
+}
+
+impl Phase {
+    /// The shear's schedule and observers (`None` while compressing).
+    pub fn shear(&self) -> Option<&Shear> {
+        match self {
+            Phase::Compressing(_) => None,
+            Phase::Shearing(s) | Phase::Finished(s) => Some(s),
+        }
+    }
+
+    /// [`Phase::shear`], mutable.
+    pub fn shear_mut(&mut self) -> Option<&mut Shear> {
+        match self {
+            Phase::Compressing(_) => None,
+            Phase::Shearing(s) | Phase::Finished(s) => Some(s),
+        }
+    }
+
+    /// The phase after the shear ended: `Shearing` becomes `Finished`
+    /// with its schedule and observers (the others stay as they are).
+    pub fn finished(self) -> Phase {
+        match self {
+            Phase::Shearing(s) => Phase::Finished(s),
+            other => other,
+        }
+    }
+
+    pub fn is_finished(&self) -> bool {
+        matches!(self, Phase::Finished(_))
+    }
 }
 
 /// The intervals of the shear phase, in shear steps, that the operations'
@@ -84,12 +127,11 @@ impl Schedule {
     /// [`Schedule::new`], with the rows, measured steps and frames kept on
     /// the grid of `old` (counted from its start), as if the run had had
     /// the new configuration all along.
-    pub fn resumed(config: &Config, sim: &Simulation, old: Option<Schedule>) -> Self {
-        let mut s = Schedule::new(config, sim);
-        if let Some(old) = old {
-            s.start = old.start;
+    pub fn resumed(config: &Config, sim: &Simulation, old: Schedule) -> Self {
+        Schedule {
+            start: old.start,
+            ..Schedule::new(config, sim)
         }
-        s
     }
 
     /// Move the end of a run that stops on `run.target_stderr` one
@@ -115,12 +157,16 @@ pub struct RunState {
     pub phase: Phase,
     pub sim: Simulation,
     pub compression: Option<Compression>,
-    pub schedule: Option<Schedule>,
     pub sampler: Sampler,
     pub rows: Vec<Row>,
-    /// Distribution observers (from the start of shear).
-    pub observers: Option<Observers>,
     pub trajectory: Option<GsdState>,
     /// Steps taken since the placement (compression and shear).
     pub steps: u64,
+}
+
+impl RunState {
+    /// The shear's output schedule as it is now (`None` while compressing).
+    pub fn schedule(&self) -> Option<Schedule> {
+        self.phase.shear().map(|s| s.schedule)
+    }
 }
