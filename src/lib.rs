@@ -36,6 +36,7 @@ pub mod io;
 pub mod lanes;
 pub mod neighbour;
 pub mod observe;
+pub mod parallel;
 pub mod particles;
 #[cfg(feature = "plot")]
 pub mod plot;

@@ -10,106 +10,16 @@
 
 use super::kernel::{evaluate_pairs, Handover, Measure, PairView, FETCH_AHEAD_FROM};
 use super::law::ContactLaw;
+use super::sums::ContactSums;
 use crate::domain::LeesEdwardsBox;
 use crate::neighbour::pair::{Pair, PairDetail};
 use crate::neighbour::NeighbourList;
-use crate::particles::{omega_from, Particles};
+use crate::particles::{Particles, Predicted};
 use glam::DVec3;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 /// Pairs per parallel work item; also the unit of the deterministic reduction.
 pub const PAIR_CHUNK: usize = 512;
-
-/// Sums over the contacts of one force evaluation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ContactSums {
-    /// `sum l_a F_b` over contacts, `l = x_i - x_j` (minimum image), `F` on `i`.
-    pub virial: [[f64; 3]; 3],
-    /// `sum (k delta - F_n) v_n`: power of the normal damping.
-    pub collisional_power: f64,
-    /// Power removed by the Coulomb truncation.
-    pub sliding_power: f64,
-    pub elastic_energy: f64,
-    /// `sum |xi|^2` of the tangential springs discarded at this evaluation
-    /// because their contacts opened (full steps only, like the powers).
-    /// [`crate::contact::ContactModel::released_energy`] turns it into the
-    /// energy lost with them.
-    pub released_spring: f64,
-    /// `sum prepaid |xi|^2` of the same springs (Hertz-Mindlin: twice their
-    /// energy, `prepaid` holding the stiffness).
-    pub released_weighted: f64,
-    /// `sum` of the laws' `spring_power` (Hertz-Mindlin's spring energy
-    /// made or lost by its stiffness following the overlap; 0 with the
-    /// linear law).
-    pub spring_power: f64,
-    pub contacts: u64,
-    pub sliding: u64,
-    /// Sum over the contacts of the overlap relative to the smaller
-    /// diameter of the pair (its mean: [`ContactSums::mean_overlap`]).
-    pub overlap_sum: f64,
-    /// Largest overlap relative to the smaller diameter of the pair.
-    pub max_overlap: f64,
-    /// Key (`(id_i << 32) | id_j`) of the pair with the largest overlap.
-    pub max_overlap_key: u64,
-}
-
-impl ContactSums {
-    /// Mean overlap of the contacts relative to the smaller diameter of
-    /// each pair (0 without contacts).
-    pub fn mean_overlap(&self) -> f64 {
-        if self.contacts == 0 {
-            0.0
-        } else {
-            self.overlap_sum / self.contacts as f64
-        }
-    }
-
-    fn add(&mut self, o: &ContactSums) {
-        for a in 0..3 {
-            for b in 0..3 {
-                self.virial[a][b] += o.virial[a][b];
-            }
-        }
-        self.collisional_power += o.collisional_power;
-        self.sliding_power += o.sliding_power;
-        self.elastic_energy += o.elastic_energy;
-        self.released_spring += o.released_spring;
-        self.released_weighted += o.released_weighted;
-        self.spring_power += o.spring_power;
-        self.contacts += o.contacts;
-        self.sliding += o.sliding;
-        self.overlap_sum += o.overlap_sum;
-        // Strictly larger: the earliest chunk wins ties, whatever the threads.
-        if o.max_overlap > self.max_overlap {
-            self.max_overlap = o.max_overlap;
-            self.max_overlap_key = o.max_overlap_key;
-        }
-    }
-}
-
-/// Per-particle velocities at the time of the force evaluation.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Predicted {
-    pub velocity: DVec3,
-    pub omega: DVec3,
-}
-
-impl Predicted {
-    /// Half a kick `h` ahead of `(v, L)` with the forces of the last
-    /// evaluation: `v + F h/m` and `w` from `L + T h` (axis `e`).
-    #[inline(always)]
-    pub fn ahead(
-        h: f64,
-        (v, f, inv_m): (DVec3, DVec3, f64),
-        (l, t, e, inv_perp, inv_diff): (DVec3, DVec3, DVec3, f64, f64),
-    ) -> Self {
-        Predicted {
-            velocity: v + f * (h * inv_m),
-            omega: omega_from(l + t * h, e, inv_perp, inv_diff),
-        }
-    }
-}
 
 /// What one evaluation is asked for.
 #[derive(Clone, Copy, Debug)]
@@ -300,7 +210,7 @@ pub fn predict(particles: &mut Particles, dt: f64, scratch: &mut ForceScratch) {
         ),
     )
         .into_par_iter()
-        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK)
+        .with_min_len(crate::parallel::PARTICLES_PER_TASK)
         .for_each(|((out, f, t), (v, l, e), (inv_m, inv_perp, inv_diff))| {
             *out = Predicted::ahead(h, (*v, *f, *inv_m), (*l, *t, *e, *inv_perp, *inv_diff));
             *f = DVec3::ZERO;

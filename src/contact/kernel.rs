@@ -26,13 +26,14 @@
 //! code where the processor has AVX2 (one 256-bit register per lane group),
 //! and the baseline (SSE2) instance elsewhere: the results are the same.
 
-use super::forces::{ContactSums, Predicted};
 use super::law::{ContactLanes, ContactLaw};
+use super::sums::ContactSums;
 use crate::domain::LeesEdwardsBox;
 use crate::geometry::segment::{closest_points4, degenerate_normal};
 use crate::lanes::{map, F4, M4, V4, W};
 use crate::neighbour::pair::{Pair, PairDetail, SLIDING, TOUCHING};
 use crate::particles::Particles;
+use crate::particles::Predicted;
 use glam::DVec3;
 
 /// Pairs per batch of the two phases.

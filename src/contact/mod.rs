@@ -7,10 +7,12 @@ pub mod hertz;
 pub mod kernel;
 pub mod law;
 pub mod model;
+pub mod sums;
 
 pub use crate::neighbour::pair::Pair;
-pub use forces::{evaluate_forces, predict, ContactSums};
+pub use forces::{evaluate_forces, predict};
 pub use hertz::HertzMindlin;
 pub use kernel::Measure;
 pub use law::{ContactInput, ContactLaw, ContactOutput, LinearSpringDashpot};
 pub use model::ContactModel;
+pub use sums::ContactSums;

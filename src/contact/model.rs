@@ -7,10 +7,11 @@
 //! `law.rs` and `hertz.rs`), a variant here with its four scales below,
 //! and its keys (`config/keys.rs`, `LawKind`).
 
-use super::forces::{evaluate_forces, ContactSums, ForceScratch};
+use super::forces::{evaluate_forces, ForceScratch};
 use super::hertz::HertzMindlin;
 use super::kernel::Measure;
 use super::law::LinearSpringDashpot;
+use super::sums::ContactSums;
 use crate::config::{Config, LawKind};
 use crate::domain::LeesEdwardsBox;
 use crate::neighbour::NeighbourList;

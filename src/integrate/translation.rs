@@ -4,22 +4,17 @@
 //! after it. Each is one pass over the particles, one parallel region.
 
 use super::rotation::{body_axis, body_axis4, free_rotation, free_rotation4, Q4};
-use crate::contact::forces::Predicted;
 use crate::domain::LeesEdwardsBox;
 use crate::lanes::{F4, V4, W};
+use crate::parallel::{PARTICLES_PER_TASK, SUM_CHUNK as CHUNK};
+use crate::particles::Predicted;
 use crate::particles::{omega_from, Particles};
-use crate::sim::stress::{self, Tensor, CHUNK};
+use crate::sim::stress::{self, Tensor};
 use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
 /// Particles per chunk of the drift (a work item's unit).
 const MIN_LEN: usize = 512;
-
-/// Particles per parallel task of the per-particle passes: a parallel
-/// region costs some 10-30 us of wake-up and join, more than such a pass
-/// over a few thousand particles, so below about twice this they run on
-/// one thread (at N = 1e3 two threads were slower than one).
-pub const PARTICLES_PER_TASK: usize = 4096;
 
 /// The second half kick of velocity Verlet with the forces just evaluated,
 /// `v += F/m kick`, `L += T kick`, `w` from the new `L`, and in the same

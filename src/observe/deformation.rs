@@ -15,6 +15,7 @@
 //! mean flow `v_x = gamma_dot y`.
 
 use super::linalg::{inverse, Mat3};
+use super::observable::mergeable;
 use crate::domain::LeesEdwardsBox;
 use crate::particles::Particles;
 use glam::DVec3;
@@ -162,7 +163,13 @@ impl RateHistograms {
     }
 }
 
-impl crate::observe::observers::Observable for RateHistograms {
+mergeable!(RateHistograms, |h| RateHistograms::new(
+    h.eps.len(),
+    h.lo,
+    h.hi
+));
+
+impl crate::observe::observable::Observable for RateHistograms {
     const FILE: &'static str = "local_deformation.csv";
 
     fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
@@ -185,7 +192,7 @@ impl crate::observe::observers::Observable for RateHistograms {
         config: &crate::config::Config,
         window: serde_json::Value,
     ) -> std::io::Result<serde_json::Value> {
-        crate::observe::observers::write_csv(
+        crate::observe::observable::write_csv(
             &dir.join(Self::FILE),
             &["rate_over_gamma_dot", "p_eps", "p_omega"],
             &self.table(),

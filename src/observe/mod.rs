@@ -6,6 +6,7 @@ pub mod blocking;
 pub mod contacts;
 pub mod deformation;
 pub mod linalg;
+pub mod observable;
 pub mod observers;
 pub mod orientation;
 pub mod steady;

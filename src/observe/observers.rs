@@ -1,9 +1,10 @@
 //! The distribution observers of the shear phase, each on its own strain
 //! schedule, and their output files.
 //!
-//! An observer is an accumulator that implements [`Observable`] (in its
-//! own file: `orientation.rs`, `velocity.rs`, `deformation.rs`,
-//! `surface.rs`) and has one line in [`registry!`] below: how it is made
+//! An observer is an accumulator that implements [`Observable`] and
+//! [`Merge`] (`observable.rs`) in its own file (`orientation.rs`,
+//! `velocity.rs`, `deformation.rs`, `surface.rs`) and has one line in
+//! [`registry!`] below: how it is made
 //! from the configuration (or not, when switched off), what it samples,
 //! how two blocks merge and what file it writes. [`Observers`] holds the
 //! list of those switched on; the runner calls it on every measured step
@@ -24,6 +25,7 @@
 //! - `surface_map.csv`: one row per surface element (see `observe::surface`).
 
 use super::deformation::RateHistograms;
+use super::observable::{Merge, Observable};
 use super::orientation::AngleHistograms;
 use super::surface::SurfaceMap;
 use super::velocity::{Autocorrelation, VelocityHistogram};
@@ -33,55 +35,6 @@ use crate::sim::Simulation;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::path::Path;
-
-/// A distribution observable of the shear phase.
-pub trait Observable: Merge {
-    /// The file it writes (and its entry in `observables.json`).
-    const FILE: &'static str;
-    /// A fresh accumulator and the strain between two samples, or `None`
-    /// when the configuration switches it off.
-    fn from_config(config: &Config) -> Option<(Self, f64)>;
-    /// Add one sample of the current state.
-    fn sample(&mut self, sim: &Simulation, config: &Config);
-    /// Write [`Self::FILE`] into `dir` and return its description for
-    /// `observables.json`; `window` says which blocks were summed.
-    fn write(&self, dir: &Path, config: &Config, window: Value) -> std::io::Result<Value>;
-}
-
-/// Sum of two accumulators of one kind.
-pub trait Merge: Clone {
-    fn merge_from(&mut self, other: &Self);
-    /// An empty accumulator to start the next block with (it may take
-    /// over state that must go on, like the autocorrelation's frames).
-    fn next_block(&mut self) -> Self;
-}
-
-macro_rules! mergeable {
-    ($t:ty, $new:expr) => {
-        impl Merge for $t {
-            fn merge_from(&mut self, other: &Self) {
-                self.merge(other)
-            }
-            fn next_block(&mut self) -> Self {
-                let f: fn(&mut $t) -> $t = $new;
-                f(self)
-            }
-        }
-    };
-}
-
-mergeable!(AngleHistograms, |h| AngleHistograms::new(h.theta.len()));
-mergeable!(VelocityHistogram, |h| VelocityHistogram::new(
-    h.counts[0].len(),
-    h.range
-));
-mergeable!(Autocorrelation, |a| a.next_block_taking_frames());
-mergeable!(RateHistograms, |h| RateHistograms::new(
-    h.eps.len(),
-    h.lo,
-    h.hi
-));
-mergeable!(SurfaceMap, |m| SurfaceMap::new(m.rings, m.zones, m.sectors));
 
 /// An accumulator split in blocks of strain, on its own schedule.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -236,19 +189,4 @@ impl Observers {
         write_atomic(&dir.join("observables.json"), text.as_bytes())?;
         Ok(description)
     }
-}
-
-/// A CSV file of rows of numbers, written atomically.
-pub(crate) fn write_csv<const K: usize>(
-    path: &Path,
-    header: &[&str],
-    rows: &[[f64; K]],
-) -> std::io::Result<()> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(header).expect("in memory");
-    for r in rows {
-        w.write_record(r.iter().map(|v| v.to_string()))
-            .expect("in memory");
-    }
-    write_atomic(path, &w.into_inner().expect("in memory"))
 }

@@ -13,6 +13,7 @@
 //!   `Var[2 phi]`: 0 for aligned rods, about 1 for isotropic ones.
 
 use super::linalg::{symmetric_eigen, Mat3};
+use super::observable::mergeable;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -142,7 +143,9 @@ impl AngleHistograms {
     }
 }
 
-impl crate::observe::observers::Observable for AngleHistograms {
+mergeable!(AngleHistograms, |h| AngleHistograms::new(h.theta.len()));
+
+impl crate::observe::observable::Observable for AngleHistograms {
     const FILE: &'static str = "orientation_histograms.csv";
 
     fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
@@ -161,7 +164,7 @@ impl crate::observe::observers::Observable for AngleHistograms {
         _: &crate::config::Config,
         window: serde_json::Value,
     ) -> std::io::Result<serde_json::Value> {
-        crate::observe::observers::write_csv(
+        crate::observe::observable::write_csv(
             &dir.join(Self::FILE),
             &["angle_deg", "p_theta", "p_phi"],
             &self.table(),

@@ -15,6 +15,7 @@
 //! element and total areas of a grain of the mean size; the dissipation
 //! map averages to 1 over the surface when the power balance closes.
 
+use super::observable::mergeable;
 use crate::sim::Simulation;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -165,7 +166,9 @@ impl SurfaceMap {
     }
 }
 
-impl crate::observe::observers::Observable for SurfaceMap {
+mergeable!(SurfaceMap, |m| SurfaceMap::new(m.rings, m.zones, m.sectors));
+
+impl crate::observe::observable::Observable for SurfaceMap {
     const FILE: &'static str = "surface_map.csv";
 
     fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {

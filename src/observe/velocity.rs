@@ -8,6 +8,7 @@
 //!   origins, for lags up to a window, against the strain `gamma_dot tau`.
 //!   Particles are followed by identity, so re-sorting does not matter.
 
+use super::observable::mergeable;
 use crate::domain::LeesEdwardsBox;
 use crate::particles::Particles;
 use glam::DVec3;
@@ -192,7 +193,12 @@ impl Autocorrelation {
     }
 }
 
-impl crate::observe::observers::Observable for VelocityHistogram {
+mergeable!(VelocityHistogram, |h| VelocityHistogram::new(
+    h.counts[0].len(),
+    h.range
+));
+
+impl crate::observe::observable::Observable for VelocityHistogram {
     const FILE: &'static str = "velocity_distribution.csv";
 
     fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
@@ -211,7 +217,7 @@ impl crate::observe::observers::Observable for VelocityHistogram {
         _: &crate::config::Config,
         window: serde_json::Value,
     ) -> std::io::Result<serde_json::Value> {
-        crate::observe::observers::write_csv(
+        crate::observe::observable::write_csv(
             &dir.join(Self::FILE),
             &["v_over_rms", "p_x", "p_y", "p_z"],
             &self.table(),
@@ -227,7 +233,9 @@ impl crate::observe::observers::Observable for VelocityHistogram {
     }
 }
 
-impl crate::observe::observers::Observable for Autocorrelation {
+mergeable!(Autocorrelation, |a| a.next_block_taking_frames());
+
+impl crate::observe::observable::Observable for Autocorrelation {
     const FILE: &'static str = "velocity_autocorrelation.csv";
 
     fn from_config(config: &crate::config::Config) -> Option<(Self, f64)> {
@@ -247,7 +255,7 @@ impl crate::observe::observers::Observable for Autocorrelation {
         _: &crate::config::Config,
         window: serde_json::Value,
     ) -> std::io::Result<serde_json::Value> {
-        crate::observe::observers::write_csv(
+        crate::observe::observable::write_csv(
             &dir.join(Self::FILE),
             &["strain_lag", "C", "C_x", "C_y", "C_z"],
             &self.table(),

@@ -12,11 +12,13 @@
 //! [`Particles::set_angular_momentum`], which keep the derived arrays
 //! (`omega`) in line, so the invariants `check` tests hold by construction.
 
+pub mod predicted;
 pub mod shape;
 
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
+pub use predicted::Predicted;
 pub use shape::Spherocylinder;
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]

@@ -8,15 +8,12 @@
 //! `p_yy = -sigma_yy > 0`; shear with `gamma_dot > 0` gives `sigma_xy > 0`.
 
 use crate::domain::LeesEdwardsBox;
+use crate::parallel::{PARTICLES_PER_TASK, SUM_CHUNK as CHUNK};
 use crate::particles::Particles;
 use glam::DVec3;
 use rayon::prelude::*;
 
 pub type Tensor = [[f64; 3]; 3];
-
-/// Particles per chunk of the sums (fixed: the sums do not depend on the
-/// thread count).
-pub const CHUNK: usize = 1024;
 
 /// `sum_i m_i v*_a v*_b` and the translational and rotational kinetic
 /// energies (translational relative to the mean flow), summed in fixed
@@ -33,7 +30,7 @@ pub fn kinetic_tensor(
     partial.resize(n.div_ceil(CHUNK), ([[0.0; 3]; 3], 0.0));
     partial
         .par_iter_mut()
-        .with_min_len(crate::integrate::translation::PARTICLES_PER_TASK / CHUNK)
+        .with_min_len(PARTICLES_PER_TASK / CHUNK)
         .enumerate()
         .for_each(|(c, (t, erot))| {
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
