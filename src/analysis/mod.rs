@@ -5,14 +5,21 @@ pub mod fit;
 
 use crate::error::DataError;
 use crate::io::write_atomic;
+use crate::observe::Column;
 use crate::sweep::index::{RunRow, RunsTable};
 use fit::{fit_power_law, fit_power_law_fixed, Point, PowerLawFit};
 use serde::Serialize;
 use std::path::Path;
 
 /// Quantities fitted by default.
-pub const DEFAULT_QUANTITIES: &[&str] = &["mu", "N1_over_p", "N2_over_p", "phi", "z"];
-pub const INERTIAL_NUMBER: &str = "shear.inertial_number";
+pub const DEFAULT_QUANTITIES: &[&str] = &[
+    Column::mu.name(),
+    Column::N1_over_p.name(),
+    Column::N2_over_p.name(),
+    Column::phi.name(),
+    Column::z.name(),
+];
+pub const INERTIAL_NUMBER: &str = crate::config::keys::name::INERTIAL_NUMBER;
 
 /// Which fits to make.
 #[derive(Clone, Debug)]

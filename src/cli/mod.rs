@@ -8,6 +8,7 @@ use crate::config::{overrides, template, Config};
 use crate::error::RunError;
 use crate::io::{checkpoint, trajectory};
 use crate::observe::summary_json::Stopped;
+use crate::observe::Column;
 use crate::runner::{self, state::RunState, Options, Outcome};
 use clap::{Parser, Subcommand};
 use miette::{miette, IntoDiagnostic, Report};
@@ -418,7 +419,7 @@ fn summary_table(s: &crate::observe::summary_json::Summary) -> String {
     );
     // The quantities whose error bars the seed check tests.
     for &q in crate::validate::seeds::QUANTITIES {
-        let c = s.column(q);
+        let c = s.column_named(q);
         let err = c.stderr.get();
         out.push_str(&format!(
             "{q:>12} = {:.6} {}\n",
@@ -821,8 +822,8 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
     };
     if !quiet {
         let s = &outcome.summary;
-        let get = |k: &str| s.column(k).mean.get();
-        let err = |k: &str| s.column(k).stderr.get();
+        let get = |k: Column| s.column(k).mean.get();
+        let err = |k: Column| s.column(k).stderr.get();
         let p = outcome.config.shear.pressure;
         // `+- ?` where the window was too short for an error bar.
         let pm = |mean: f64, e: f64, digits: usize| {
@@ -835,17 +836,17 @@ fn finish(outcome: Result<Outcome, RunError>, out: &Path, quiet: bool) -> Result
         let from = s.run.averaged_from_strain.get();
         eprintln!(
             "steady state (strain >= {from:.2}): mu = {}, p_yy/p_y = {}, phi = {}, z = {}",
-            pm(get("mu"), err("mu"), 4),
-            pm(get("p_yy") / p, err("p_yy") / p, 4),
-            pm(get("phi"), err("phi"), 4),
-            pm(get("z"), err("z"), 3),
+            pm(get(Column::mu), err(Column::mu), 4),
+            pm(get(Column::p_yy) / p, err(Column::p_yy) / p, 4),
+            pm(get(Column::phi), err(Column::phi), 4),
+            pm(get(Column::z), err(Column::z), 3),
         );
         let strain = s.run.strain;
         let json = |x: f64| serde_json::json!(x);
         // Records of the first versions name no quantity: they targeted mu.
         let quantity = |e: &crate::observe::summary_json::PrecisionRecord| {
             if e.quantity.is_empty() {
-                "mu".to_string()
+                Column::mu.name().to_string()
             } else {
                 e.quantity.clone()
             }

@@ -53,6 +53,20 @@ impl Key {
     }
 }
 
+/// The keys that modules outside the configuration name (sweeps' parameters,
+/// fits, plots, checks): constants, so that a misspelt name does not
+/// compile; `named_keys_are_declared` checks each against [`KEYS`].
+pub mod name {
+    pub const COUNT: &str = "particles.count";
+    pub const ASPECT_RATIO: &str = "particles.aspect_ratio";
+    pub const FRICTION: &str = "contact.friction";
+    pub const INERTIAL_NUMBER: &str = "shear.inertial_number";
+    pub const SEED: &str = "run.seed";
+    pub const STRAIN: &str = "run.strain";
+    /// Every constant above.
+    pub const ALL: &[&str] = &[COUNT, ASPECT_RATIO, FRICTION, INERTIAL_NUMBER, SEED, STRAIN];
+}
+
 /// Whether the dotted key may change when a run is resumed.
 pub fn resumable(dotted: &str) -> bool {
     KEYS.iter().any(|k| k.resumable && k.dotted() == dotted)
@@ -242,6 +256,13 @@ mod tests {
             declared, in_config,
             "KEYS must declare every configuration value"
         );
+    }
+
+    #[test]
+    fn named_keys_are_declared() {
+        for n in name::ALL {
+            assert!(KEYS.iter().any(|k| k.dotted() == *n), "{n} is not a key");
+        }
     }
 
     #[test]

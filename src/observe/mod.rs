@@ -22,4 +22,4 @@ pub use crate::sim::stress;
 pub use observers::Observers;
 pub use stress::{kinetic_tensor, Tensor};
 pub use summary_json::Summary;
-pub use timeseries::{col, column, Row, Sample, Sampler, COLUMNS};
+pub use timeseries::{col, Column, Row, Sample, Sampler, COLUMNS};

@@ -10,11 +10,18 @@
 //! latest truncation of the series of [`STEADY_COLUMNS`], or for rods
 //! later, once the alignment ([`SLOW_COLUMNS`]) no longer trends.
 
+use super::timeseries::Column;
+
 /// Rows per batch.
 pub const BATCH: usize = 5;
 
 /// Time-series columns whose transients MSER detects.
-pub const STEADY_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z"];
+pub const STEADY_COLUMNS: &[&str] = &[
+    Column::mu.name(),
+    Column::p_yy.name(),
+    Column::phi.name(),
+    Column::z.name(),
+];
 
 /// The alignment of rods (not judged for spheres): the slowest columns to
 /// settle (rods align over several strain units, about 9 at `alpha = 3`,
@@ -22,12 +29,18 @@ pub const STEADY_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z"];
 /// noisy on long times, where MSER is easily fooled (it often cuts a slow
 /// excursion at its limit). Their transient ends instead at the first cut
 /// after which they no longer trend (`observe::summary::settled_from`).
-pub const SLOW_COLUMNS: &[&str] = &["S", "theta"];
+pub const SLOW_COLUMNS: &[&str] = &[Column::S.name(), Column::theta.name()];
 
 /// Columns that describe the orientation of the axes: a sphere's axis is
 /// an arbitrary body direction, so for spheres they are noise, and neither
 /// their transient nor their drift is judged.
-pub const ORIENTATION_COLUMNS: &[&str] = &["S", "theta", "theta_arg", "var_2theta", "var_2phi"];
+pub const ORIENTATION_COLUMNS: &[&str] = &[
+    Column::S.name(),
+    Column::theta.name(),
+    Column::theta_arg.name(),
+    Column::var_2theta.name(),
+    Column::var_2phi.name(),
+];
 
 /// The columns of `list` that mean something for grains of aspect ratio
 /// `alpha` (for spheres, `list` without [`ORIENTATION_COLUMNS`]).

@@ -14,7 +14,7 @@ use super::steady::{judged, mser_truncation, BATCH, SLOW_COLUMNS, STEADY_COLUMNS
 use super::summary_json::{
     ColumnSummary, DriftRecord, PowerBalance, PrecisionRecord, SteadyWindow, Stopped, Summary,
 };
-use super::timeseries::{col, column, Row, CLOCK_COLUMNS, COLUMNS};
+use super::timeseries::{col, Column, Row, CLOCK_COLUMNS, COLUMNS};
 use crate::config::{Config, Transient};
 
 /// The steady window: first row, its strain, and how it was found.
@@ -170,9 +170,24 @@ pub fn averages(rows: &[Row], window: &Window, check: &DriftCheck) -> Summary {
     out
 }
 
+/// The index of a column named by one of this module's lists (all of
+/// them made of [`Column`] names).
+fn column(name: &str) -> usize {
+    Column::named(name)
+        .expect("a column of the time series")
+        .index()
+}
+
 /// Columns checked for a drift within the steady window (for spheres
 /// without the orientation's).
-pub const DRIFT_COLUMNS: &[&str] = &["mu", "p_yy", "phi", "z", "S", "theta"];
+pub const DRIFT_COLUMNS: &[&str] = &[
+    Column::mu.name(),
+    Column::p_yy.name(),
+    Column::phi.name(),
+    Column::z.name(),
+    Column::S.name(),
+    Column::theta.name(),
+];
 
 /// Two halves further apart than this many combined standard errors count
 /// as a drift (about 3 in 1000 by chance per column, for errors that are
@@ -347,7 +362,8 @@ impl Precision {
     pub fn of(rows: &[Row], config: &Config) -> Self {
         let window = steady_window(rows, config);
         let kept = kept(rows, &window);
-        let quantity = super::timeseries::measured(&config.run.target_quantity).unwrap_or("mu");
+        let quantity =
+            super::timeseries::measured(&config.run.target_quantity).unwrap_or(Column::mu.name());
         let e = Estimate::of(&finite_column(kept, column(quantity)));
         let alpha = config.particles.aspect_ratio;
         let check = drift(kept, alpha);

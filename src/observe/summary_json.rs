@@ -8,6 +8,7 @@
 //! memory. Every field has a default, so summaries written by older
 //! versions (without the newer keys) still read.
 
+use super::timeseries::Column;
 use crate::sim::timers::StageTimers;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
@@ -213,14 +214,20 @@ pub struct Summary {
 
 impl Summary {
     /// The statistics of a column (all NaN when the summary has none).
-    pub fn column(&self, name: &str) -> ColumnSummary {
+    pub fn column(&self, c: Column) -> ColumnSummary {
+        self.column_named(c.name())
+    }
+
+    /// [`Summary::column`] of a name read at run time (all NaN for a name
+    /// the summary does not have).
+    pub fn column_named(&self, name: &str) -> ColumnSummary {
         self.columns.get(name).copied().unwrap_or_default()
     }
 
     /// `(mean, stderr)` of a column.
-    pub fn mean(&self, name: &str) -> (f64, f64) {
-        let c = self.column(name);
-        (c.mean.get(), c.stderr.get())
+    pub fn mean(&self, c: Column) -> (f64, f64) {
+        let s = self.column(c);
+        (s.mean.get(), s.stderr.get())
     }
 
     /// The file's text: pretty JSON with sorted keys and a final newline.

@@ -39,9 +39,12 @@ use crate::sim::stress::{add, Tensor};
 use crate::sim::Simulation;
 
 /// Declares the time-series columns once: the [`Sample`] struct (one field
-/// per column, in column order), [`COLUMNS`] (their names) and [`col`]
-/// (their indices in a [`Row`]), so a row is built by name and a column
-/// is looked up by a name the compiler checks.
+/// per column, in column order), [`COLUMNS`] (their names), [`col`]
+/// (their indices in a [`Row`]) and [`Column`] (a column as a value, for
+/// the summaries, sweep tables, plots and checks that address quantities
+/// by name), so a row is built by name and a column is looked up by a name
+/// the compiler checks: `Column::mu.name()` is `"mu"`, `Column::mu_x`
+/// does not compile.
 macro_rules! columns {
     ($($field:ident),* $(,)?) => {
         /// One row of the time series with its columns by name.
@@ -58,6 +61,42 @@ macro_rules! columns {
         #[allow(non_upper_case_globals)]
         pub mod col {
             columns!(@index 0usize; $($field),*);
+        }
+
+        /// One column (a quantity of the time series and of
+        /// `summary.json`): `Column::mu`, `Column::N2_over_p`.
+        #[allow(non_camel_case_types)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Column {
+            $($field,)*
+        }
+
+        impl Column {
+            /// Every column, in order.
+            pub const ALL: &'static [Column] = &[$(Column::$field),*];
+
+            /// Its name (the header of `timeseries.csv`, the key of
+            /// `summary.json`'s columns).
+            pub const fn name(self) -> &'static str {
+                COLUMNS[self as usize]
+            }
+
+            /// Its index in a [`Row`].
+            pub const fn index(self) -> usize {
+                self as usize
+            }
+
+            /// The column of a name read at run time (a config value, a
+            /// file's header); `None` if there is none.
+            pub fn named(name: &str) -> Option<Column> {
+                Self::ALL.iter().copied().find(|c| c.name() == name)
+            }
+        }
+
+        impl std::fmt::Display for Column {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
         }
 
         impl Sample {
@@ -129,7 +168,11 @@ columns!(
 );
 
 /// Columns that describe where a row is, not what was measured.
-pub const CLOCK_COLUMNS: &[&str] = &["step", "time", "strain"];
+pub const CLOCK_COLUMNS: &[&str] = &[
+    Column::step.name(),
+    Column::time.name(),
+    Column::strain.name(),
+];
 
 /// The measured column (not a clock column) of this name, as the
 /// program's own string.
@@ -138,14 +181,6 @@ pub fn measured(name: &str) -> Option<&'static str> {
         .iter()
         .copied()
         .find(|c| *c == name && !CLOCK_COLUMNS.contains(c))
-}
-
-/// Index of a column.
-pub fn column(name: &str) -> usize {
-    COLUMNS
-        .iter()
-        .position(|c| *c == name)
-        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 pub type Row = Vec<f64>;

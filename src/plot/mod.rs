@@ -15,13 +15,14 @@ pub mod run;
 
 use crate::analysis::{fit::PowerLawFit, fit_table, FitOptions, GroupFit, INERTIAL_NUMBER};
 use crate::error::DataError;
+use crate::observe::Column;
 use crate::sweep::index::{RunRow, RunsTable};
 use chart::{level_set, ColourMap, Figure, Panel, Series};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-const ALPHA: &str = "particles.aspect_ratio";
-const FRICTION: &str = "contact.friction";
+const ALPHA: &str = crate::config::keys::name::ASPECT_RATIO;
+const FRICTION: &str = crate::config::keys::name::FRICTION;
 
 /// What `plot_sweep` did.
 #[derive(Debug, Default)]
@@ -60,12 +61,12 @@ fn nearest(values: &[f64], target: f64) -> Option<f64> {
 }
 
 fn quantity_label(q: &str) -> &str {
-    match q {
-        "mu" => "μ = σxy/p",
-        "N1_over_p" => "N₁/p",
-        "N2_over_p" => "N₂/p",
-        "phi" => "φ",
-        "z" => "z",
+    match Column::named(q) {
+        Some(Column::mu) => "μ = σxy/p",
+        Some(Column::N1_over_p) => "N₁/p",
+        Some(Column::N2_over_p) => "N₂/p",
+        Some(Column::phi) => "φ",
+        Some(Column::z) => "z",
         _ => q,
     }
 }
@@ -160,9 +161,9 @@ fn read_table(path: &Path) -> Option<(Vec<String>, Vec<Vec<f64>>)> {
 
 /// The bare symbol of a quantity, for "quasistatic limit of ..." titles.
 fn symbol(q: &str) -> &str {
-    match q {
-        "mu" => "μ",
-        other => quantity_label(other),
+    match Column::named(q) {
+        Some(Column::mu) => "μ",
+        _ => quantity_label(q),
     }
 }
 
@@ -199,7 +200,11 @@ fn fig2(d: &Data) -> Vec<Panel> {
     let Some(a2) = nearest(&alphas, 2.0) else {
         return Vec::new();
     };
-    let qs = ["mu", "N1_over_p", "N2_over_p"];
+    let qs = [
+        Column::mu.name(),
+        Column::N1_over_p.name(),
+        Column::N2_over_p.name(),
+    ];
     let mut panels = Vec::new();
     for (k, q) in qs.iter().enumerate() {
         let mut p = Panel::new(
@@ -266,9 +271,9 @@ fn fig3(d: &Data) -> Vec<Panel> {
         return Vec::new();
     };
     let qs = [
-        ("theta", "⟨θ⟩ (degrees)"),
-        ("var_2theta", "Var[2θ]"),
-        ("var_2phi", "Var[2φ]"),
+        (Column::theta.name(), "⟨θ⟩ (degrees)"),
+        (Column::var_2theta.name(), "Var[2θ]"),
+        (Column::var_2phi.name(), "Var[2φ]"),
     ];
     let mut panels = Vec::new();
     for (k, (q, label)) in qs.iter().enumerate() {
@@ -323,8 +328,8 @@ fn limits_against_alpha(d: &Data, q: &str, title: String) -> Panel {
 /// Fig. 4: quasistatic volume fraction and coordination against alpha.
 fn fig4(d: &Data) -> Vec<Panel> {
     vec![
-        limits_against_alpha(d, "phi", "(a) φ_c against α".into()),
-        limits_against_alpha(d, "z", "(b) z_c against α".into()),
+        limits_against_alpha(d, Column::phi.name(), "(a) φ_c against α".into()),
+        limits_against_alpha(d, Column::z.name(), "(b) z_c against α".into()),
     ]
 }
 
@@ -339,7 +344,7 @@ fn regime_grid(d: &Data, alpha: f64) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
             is.iter()
                 .map(|&i| {
                     d.find(alpha, m, i)
-                        .and_then(|r| r.row.measured("collisional_fraction"))
+                        .and_then(|r| r.row.measured(Column::collisional_fraction.name()))
                         .map(|m| m.mean)
                         .unwrap_or(f64::NAN)
                 })
@@ -474,7 +479,7 @@ fn fig6(d: &Data) -> Vec<Panel> {
     .log_x()
     .log_y();
     for (c, &al) in alphas.iter().enumerate() {
-        let pts = d.points("v2", |r| r.alpha == al && r.i == i0, |r| r.mup);
+        let pts = d.points(Column::v2.name(), |r| r.alpha == al && r.i == i0, |r| r.mup);
         a.series
             .push(Series::markers(alpha_label(al), c, pts).with_line());
     }
@@ -502,7 +507,7 @@ fn fig6(d: &Data) -> Vec<Panel> {
     .log_x()
     .log_y();
     for (c, &m) in mups.iter().enumerate() {
-        let pts = d.points("v2", |r| r.alpha == a2 && r.mup == m, |r| r.i);
+        let pts = d.points(Column::v2.name(), |r| r.alpha == a2 && r.mup == m, |r| r.i);
         cpanel
             .series
             .push(Series::markers(mup_label(m), c, pts).with_line());
@@ -576,7 +581,11 @@ fn fig7(d: &Data) -> Vec<Panel> {
         Series::markers(
             "ε̇_loc",
             0,
-            d.points("eps_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup),
+            d.points(
+                Column::eps_loc_std.name(),
+                |r| r.alpha == a2 && r.i == i0,
+                |r| r.mup,
+            ),
         )
         .with_line(),
     );
@@ -584,7 +593,11 @@ fn fig7(d: &Data) -> Vec<Panel> {
         Series::markers(
             "ω_loc",
             1,
-            d.points("omega_loc_std", |r| r.alpha == a2 && r.i == i0, |r| r.mup),
+            d.points(
+                Column::omega_loc_std.name(),
+                |r| r.alpha == a2 && r.i == i0,
+                |r| r.mup,
+            ),
         )
         .with_line()
         .dashed(),
@@ -783,7 +796,7 @@ fn save_figures(
 pub fn plot_sweep(dir: &Path, options: &FitOptions) -> Result<PlotReport, DataError> {
     let table = RunsTable::read(dir)?.combine_seeds();
     let mut fit_options = options.clone();
-    for q in ["mu", "N1_over_p", "N2_over_p", "phi", "z"] {
+    for &q in crate::analysis::DEFAULT_QUANTITIES {
         if !fit_options.quantities.iter().any(|x| x == q) {
             fit_options.quantities.push(q.to_string());
         }

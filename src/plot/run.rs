@@ -16,6 +16,7 @@
 use super::chart::{ColourMap, Panel, Series};
 use super::{column_of, read_table, save_figures, surface_cells_of, Planned, PlotReport};
 use crate::error::DataError;
+use crate::observe::Column;
 use std::path::Path;
 
 /// The steady window and means of `summary.json` (what the figures need).
@@ -48,7 +49,7 @@ fn series_panel(
 ) -> Panel {
     let mut p = Panel::new(label.to_string(), "strain γ̇t", label.to_string());
     let (Some(ix), Some(iy)) = (
-        header.iter().position(|c| c == "strain"),
+        header.iter().position(|c| c == Column::strain.name()),
         header.iter().position(|c| c == column),
     ) else {
         return p;
@@ -111,12 +112,12 @@ pub fn plot_run(dir: &Path) -> Result<PlotReport, DataError> {
     std::fs::create_dir_all(&out).map_err(DataError::write(&out))?;
 
     let columns = [
-        ("mu", "μ = σxy/p", 1.0),
-        ("p_yy", "p_yy / p_y", p_y),
-        ("phi", "φ", 1.0),
-        ("z", "z", 1.0),
-        ("S", "nematic order S", 1.0),
-        ("theta", "alignment angle θ (deg)", 1.0),
+        (Column::mu.name(), "μ = σxy/p", 1.0),
+        (Column::p_yy.name(), "p_yy / p_y", p_y),
+        (Column::phi.name(), "φ", 1.0),
+        (Column::z.name(), "z", 1.0),
+        (Column::S.name(), "nematic order S", 1.0),
+        (Column::theta.name(), "alignment angle θ (deg)", 1.0),
     ];
     let timeseries: Vec<Panel> = columns
         .iter()

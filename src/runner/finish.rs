@@ -7,7 +7,7 @@ use super::{Level, Monitor, Outcome};
 use crate::error::RunError;
 use crate::io::write_atomic;
 use crate::observe::summary_json::{RunRecord, Session as SessionRecord};
-use crate::observe::{summary, Summary};
+use crate::observe::{summary, Column, Summary};
 use crate::prepare::Compression;
 use std::path::Path;
 use std::time::Instant;
@@ -63,8 +63,8 @@ pub fn summarise(
         );
     }
     let verdict = crate::observe::structure::ordered(
-        summary.column("q6").mean.get(),
-        summary.column("layering").mean.get(),
+        summary.column(Column::q6).mean.get(),
+        summary.column(Column::layering).mean.get(),
         sim.particles.len(),
     );
     if let Some(w) = &verdict {
@@ -92,7 +92,7 @@ pub fn summarise(
         pressure: f64::NAN,
         volume_fraction: f64::NAN,
     });
-    let d = config.derived();
+    let d = state.derived;
     summary.run = RunRecord {
         particles: sim.particles.len(),
         steps: sim.step,

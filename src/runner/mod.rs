@@ -157,6 +157,7 @@ pub fn run_with(
         let sim = prepare::initial_packing(config)?;
         let state = RunState {
             config: config.normalised(),
+            derived: config.derived(),
             phase: Phase::Compressing(Compressor::new(config, 0)),
             sim,
             compression: None,
@@ -287,7 +288,7 @@ fn drive(
                     prepare::start_shear(&mut state.sim, &state.config);
                     state.compression = Some(report);
                     state.phase = Phase::Shearing(Shear {
-                        schedule: Schedule::new(&state.config, &state.sim),
+                        schedule: Schedule::new(&state.config, &state.derived, &state.sim),
                         observers: Observers::new(&state.config),
                     });
                     let session = (Instant::now(), state.sim.step, state.sim.strain);

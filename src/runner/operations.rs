@@ -291,7 +291,7 @@ impl Operation for TimeSeries {
         let row = state.sampler.row(&state.sim, &state.config);
         self.write(&row)?;
         let end = state.schedule().map_or(state.sim.step, |s| s.end);
-        let d = state.config.derived();
+        let d = state.derived;
         let (started, step0, strain0) = ctx.session;
         let s = state.sim.step;
         let elapsed = started.elapsed().as_secs_f64();
@@ -330,7 +330,7 @@ impl Operation for StopRule {
             && state
                 .phase
                 .shear_mut()
-                .is_some_and(|s| s.schedule.extend(config, &state.sim));
+                .is_some_and(|s| s.schedule.extend(config, &state.derived, &state.sim));
         ctx.finished = !go_on;
         Ok(())
     }

@@ -180,11 +180,11 @@ fn apply_changes(state: &mut RunState, config: &Config) {
     state.sim.max_overlap = config.run.max_overlap;
     state.sim.max_overlap_ratio = config.run.max_overlap_ratio;
     if let Phase::Compressing(c) = &mut state.phase {
-        if old.derived().dt != d.dt {
+        if state.derived.dt != d.dt {
             *c = Compressor::new(config, state.sim.step);
         }
     }
-    let reschedule = old.derived() != d
+    let reschedule = state.derived != d
         || old.run.strain != new.run.strain
         || old.run.target_stderr != new.run.target_stderr
         || old.run.max_strain != new.run.max_strain;
@@ -192,10 +192,10 @@ fn apply_changes(state: &mut RunState, config: &Config) {
         match &mut state.phase {
             Phase::Compressing(_) => {}
             Phase::Shearing(shear) => {
-                shear.schedule = Schedule::resumed(config, &state.sim, shear.schedule)
+                shear.schedule = Schedule::resumed(config, &d, &state.sim, shear.schedule)
             }
             Phase::Finished(shear) => {
-                let s = Schedule::resumed(config, &state.sim, shear.schedule);
+                let s = Schedule::resumed(config, &d, &state.sim, shear.schedule);
                 // A run that already meets a (new) error-bar target stays
                 // finished.
                 let met = config.run.target_stderr > 0.0
@@ -211,6 +211,7 @@ fn apply_changes(state: &mut RunState, config: &Config) {
         }
     }
     state.config = new;
+    state.derived = d;
 }
 
 /// Rename unreadable checkpoints to `*.ckpt.unreadable`: kept for

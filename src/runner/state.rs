@@ -7,7 +7,7 @@
 //! are deliberately absent, so the checkpoints of one run are the same
 //! bytes however often it was interrupted and on however many threads.
 
-use crate::config::Config;
+use crate::config::{Config, Derived};
 use crate::io::gsd::GsdState;
 use crate::observe::{Observers, Row, Sampler};
 use crate::prepare::{Compression, Compressor};
@@ -19,6 +19,9 @@ impl crate::io::checkpoint::Consistent for RunState {
     /// configured size, the time-series rows of the right width.
     fn check(&self) -> Result<(), String> {
         self.config.validate().map_err(|e| e.to_string())?;
+        if self.derived != self.config.derived() {
+            return Err("its derived quantities are not its configuration's".into());
+        }
         self.sim.check_consistency()?;
         if self.sim.particles.len() != self.config.particles.count {
             return Err(format!(
@@ -106,8 +109,7 @@ impl Schedule {
     /// The schedule from the simulation's current step and strain to
     /// `run.strain`; past it, with `run.target_stderr`, to the next check
     /// ([`Schedule::extend`]).
-    pub fn new(config: &Config, sim: &Simulation) -> Self {
-        let d = config.derived();
+    pub fn new(config: &Config, d: &Derived, sim: &Simulation) -> Self {
         let steps_per_strain = 1.0 / (d.shear_rate * d.dt);
         let left = ((config.run.strain - sim.strain) * steps_per_strain).ceil();
         let mut schedule = Schedule {
@@ -118,7 +120,7 @@ impl Schedule {
             end: sim.step + left.max(0.0) as u64,
         };
         if config.run.target_stderr > 0.0 && sim.strain >= config.run.strain {
-            schedule.extend(config, sim);
+            schedule.extend(config, d, sim);
         }
         schedule
     }
@@ -127,18 +129,17 @@ impl Schedule {
     /// [`Schedule::new`], with the rows, measured steps and frames kept on
     /// the grid of `old` (counted from its start), as if the run had had
     /// the new configuration all along.
-    pub fn resumed(config: &Config, sim: &Simulation, old: Schedule) -> Self {
+    pub fn resumed(config: &Config, d: &Derived, sim: &Simulation, old: Schedule) -> Self {
         Schedule {
             start: old.start,
-            ..Schedule::new(config, sim)
+            ..Schedule::new(config, d, sim)
         }
     }
 
     /// Move the end of a run that stops on `run.target_stderr` one
     /// `output.block_strain` further (at most to `run.max_strain`), from
     /// the simulation's current step; false when there is no strain left.
-    pub fn extend(&mut self, config: &Config, sim: &Simulation) -> bool {
-        let d = config.derived();
+    pub fn extend(&mut self, config: &Config, d: &Derived, sim: &Simulation) -> bool {
         let steps_per_strain = 1.0 / (d.shear_rate * d.dt);
         let to = (sim.strain + config.output.block_strain).min(config.run.max_strain);
         let more = ((to - sim.strain) * steps_per_strain).round();
@@ -154,6 +155,9 @@ impl Schedule {
 pub struct RunState {
     /// The configuration, [`Config::normalised`].
     pub config: Config,
+    /// `config.derived()`, computed once (when the run starts and when a
+    /// resume changes the configuration).
+    pub derived: Derived,
     pub phase: Phase,
     pub sim: Simulation,
     pub compression: Option<Compression>,

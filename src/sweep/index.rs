@@ -13,9 +13,9 @@ use std::path::Path;
 
 /// Parameter columns always present, whether varied or not.
 pub const STANDARD_PARAMETERS: &[&str] = &[
-    "particles.aspect_ratio",
-    "contact.friction",
-    "shear.inertial_number",
+    crate::config::keys::name::ASPECT_RATIO,
+    crate::config::keys::name::FRICTION,
+    crate::config::keys::name::INERTIAL_NUMBER,
 ];
 
 /// The measured quantities of a row: every time-series column but the clock.
@@ -85,7 +85,7 @@ pub fn write(
         match &summary {
             Some(s) => {
                 for q in quantities() {
-                    let c = s.column(q);
+                    let c = s.column_named(q);
                     rec.push(num(c.mean));
                     rec.push(num(c.stderr));
                 }
@@ -297,7 +297,7 @@ impl RunsTable {
 
 /// The parameter that repeats a run instead of changing it: runs that
 /// differ only in it are combined by [`RunsTable::combine_seeds`].
-pub const SEED: &str = "run.seed";
+pub const SEED: &str = crate::config::keys::name::SEED;
 
 impl RunsTable {
     /// The finished runs with runs that differ only in [`SEED`] combined

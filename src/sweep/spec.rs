@@ -127,9 +127,9 @@ pub struct PlannedRun {
 
 /// Keys put first in run names, with their short names.
 const ALIASES: &[(&str, &str)] = &[
-    ("particles.aspect_ratio", "alpha"),
-    ("contact.friction", "mup"),
-    ("shear.inertial_number", "I"),
+    (crate::config::keys::name::ASPECT_RATIO, "alpha"),
+    (crate::config::keys::name::FRICTION, "mup"),
+    (crate::config::keys::name::INERTIAL_NUMBER, "I"),
 ];
 
 /// `--only KEY=VALUE`: the runs whose varied `key` has `value`.

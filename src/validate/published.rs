@@ -8,12 +8,13 @@
 
 use super::Check;
 use crate::analysis::{fit_table, FitOptions, GroupFit};
+use crate::observe::Column;
 use crate::sweep::index::RunsTable;
 use std::path::Path;
 
-const ALPHA: &str = "particles.aspect_ratio";
-const FRICTION: &str = "contact.friction";
-const INERTIAL: &str = "shear.inertial_number";
+const ALPHA: &str = crate::config::keys::name::ASPECT_RATIO;
+const FRICTION: &str = crate::config::keys::name::FRICTION;
+const INERTIAL: &str = crate::config::keys::name::INERTIAL_NUMBER;
 
 /// A published range for the quasistatic limit of spheres.
 pub struct Limit {
@@ -27,7 +28,7 @@ pub struct Limit {
 pub const SPHERE_LIMITS: &[Limit] = &[
     Limit {
         friction: &[0.0],
-        quantity: "mu",
+        quantity: Column::mu.name(),
         range: (0.10, 0.12),
         source:
             "frictionless spheres: mu_c = tan(5.76 deg) ~ 0.10 (Peyneau & Roux, Phys. Rev. E 78, \
@@ -35,21 +36,21 @@ pub const SPHERE_LIMITS: &[Limit] = &[
     },
     Limit {
         friction: &[0.0],
-        quantity: "phi",
+        quantity: Column::phi.name(),
         range: (0.634, 0.646),
         source: "frictionless spheres flow at random close packing, phi_c ~ 0.639 (Peyneau & Roux \
                  2008; slightly higher with 10 % polydispersity)",
     },
     Limit {
         friction: &[1.0, 10.0],
-        quantity: "mu",
+        quantity: Column::mu.name(),
         range: (0.35, 0.38),
         source: "frictional spheres, mu_p >= 0.5: mu_c ~ 0.35-0.38 (Chialvo, Sun & Sundaresan, \
                  Phys. Rev. E 85, 021305, 2012)",
     },
     Limit {
         friction: &[1.0, 10.0],
-        quantity: "phi",
+        quantity: Column::phi.name(),
         range: (0.585, 0.595),
         source: "frictional spheres, mu_p >= 0.5: phi_c ~ 0.585-0.595 (Chialvo, Sun & Sundaresan \
                  2012)",
@@ -68,10 +69,10 @@ impl Fits {
         let options = FitOptions {
             // The quantities whose quasistatic limits a check reads.
             quantities: vec![
-                "mu".into(),
-                "phi".into(),
-                "N1_over_p".into(),
-                "N2_over_p".into(),
+                Column::mu.name().into(),
+                Column::phi.name().into(),
+                Column::N1_over_p.name().into(),
+                Column::N2_over_p.name().into(),
             ],
             ..FitOptions::default()
         };
@@ -285,7 +286,7 @@ pub const CLAIMS: &[Claim] = &[
         quantity: "mu(I)",
         statement: "mu(I) ~ mu_c + mu_1 I^beta with mu_1 > 0: the effective friction grows with I",
         source: "Eq. (1), Fig. 2(a), Sec. 3.1",
-        test: |f| every_friction(f, 2.0, "mu", increasing),
+        test: |f| every_friction(f, 2.0, Column::mu.name(), increasing),
     },
     Claim {
         case: "alpha = 2, every mu_p",
@@ -297,7 +298,7 @@ pub const CLAIMS: &[Claim] = &[
             let betas: Vec<(f64, f64)> = f
                 .fits
                 .iter()
-                .filter(|g| g.quantity == "mu" && same(group_value(g, ALPHA).unwrap_or(1.0), 2.0))
+                .filter(|g| g.quantity == Column::mu.name() && same(group_value(g, ALPHA).unwrap_or(1.0), 2.0))
                 .filter_map(|g| g.determined().map(|fit| (fit.beta, fit.beta_err)))
                 .collect();
             (!betas.is_empty()).then(|| betas.iter().all(|&(b, e)| beta_in_range(b, e)))
@@ -312,7 +313,7 @@ pub const CLAIMS: &[Claim] = &[
                     not above mu_c(0.4) by more than 2 errors)",
         source: "Fig. 2(d) inset, Sec. 3.1.2",
         test: |f| {
-            let pts = limits_over_friction(f, 2.0, "mu");
+            let pts = limits_over_friction(f, 2.0, Column::mu.name());
             let upto: Vec<(f64, f64, f64)> =
                 pts.iter().copied().filter(|p| p.0 <= 0.4 + 1e-12).collect();
             let grows = increasing(&upto)?;
@@ -327,7 +328,7 @@ pub const CLAIMS: &[Claim] = &[
         statement: "\"N_1 ... reaches a peak at mu_p = 0.1\" (tested: N1_c at mu_p = 0.1 is the largest \
                     within 2 errors)",
         source: "Fig. 2(e) inset, Sec. 3.1.2",
-        test: |f| extreme_at(&limits_over_friction(f, 2.0, "N1_over_p"), 0.1, 1.0),
+        test: |f| extreme_at(&limits_over_friction(f, 2.0, Column::N1_over_p.name()), 0.1, 1.0),
     },
     Claim {
         case: "alpha = 2",
@@ -335,7 +336,7 @@ pub const CLAIMS: &[Claim] = &[
         statement: "\"At the same time N_2 ... also reaches its minimum\" (at mu_p = 0.1; tested within \
                     2 errors)",
         source: "Fig. 2(f) inset, Sec. 3.1.2",
-        test: |f| extreme_at(&limits_over_friction(f, 2.0, "N2_over_p"), 0.1, -1.0),
+        test: |f| extreme_at(&limits_over_friction(f, 2.0, Column::N2_over_p.name()), 0.1, -1.0),
     },
     Claim {
         case: "alpha = 2",
@@ -345,7 +346,7 @@ pub const CLAIMS: &[Claim] = &[
                     I = 0.1; < 0.5 at mu_p = 0.1 for every I; > 0.5 at mu_p = 10 for every I)",
         source: "Fig. 5(a), Sec. 3.2.1; Fig. 6(d) caption",
         test: |f| {
-            let q = "collisional_fraction";
+            let q = Column::collisional_fraction.name();
             let (low, _) = run_value(f, 2.0, 0.001, 0.1, q)?;
             let mid = f.points(2.0, 0.1, q);
             let high = f.points(2.0, 10.0, q);
@@ -363,7 +364,7 @@ pub const CLAIMS: &[Claim] = &[
                     around I = 10^-2\" (tested: < 0.5 at I <= 3.2e-3, > 0.5 at I >= 3.2e-2)",
         source: "Sec. 3.2.1",
         test: |f| {
-            let pts = f.points(2.0, 0.01, "collisional_fraction");
+            let pts = f.points(2.0, 0.01, Column::collisional_fraction.name());
             let below: Vec<_> = pts.iter().filter(|p| p.0 < 5e-3).collect();
             let above: Vec<_> = pts.iter().filter(|p| p.0 > 2e-2).collect();
             if below.is_empty() || above.is_empty() {
@@ -380,7 +381,7 @@ pub const CLAIMS: &[Claim] = &[
                     [-1.35, -0.65] at mu_p = 0.001 and 10, in [-0.35, 0.35] at mu_p = 0.1)",
         source: "Fig. 6(c), Sec. 3.2.2",
         test: |f| {
-            let slope = |m: f64| log_slope(&f.points(2.0, m, "v2")).map(|s| s.0);
+            let slope = |m: f64| log_slope(&f.points(2.0, m, Column::v2.name())).map(|s| s.0);
             let (a, b, c) = (slope(0.001)?, slope(0.1)?, slope(10.0)?);
             let steep = |s: f64| (-1.35..=-0.65).contains(&s);
             Some(steep(a) && steep(c) && (-0.35..=0.35).contains(&b))
@@ -393,7 +394,7 @@ pub const CLAIMS: &[Claim] = &[
                     at intermediate mu_p (tested: at mu_p = 0.1 below both mu_p = 0.001 and 10)",
         source: "Fig. 6(a), Sec. 3.2.2",
         test: |f| {
-            let v = |m: f64| run_value(f, 2.0, m, LOWEST_I, "v2").map(|p| p.0);
+            let v = |m: f64| run_value(f, 2.0, m, LOWEST_I, Column::v2.name()).map(|p| p.0);
             let (a, b, c) = (v(0.001)?, v(0.1)?, v(10.0)?);
             Some(b < a && b < c)
         },
@@ -407,7 +408,7 @@ pub const CLAIMS: &[Claim] = &[
         source: "Fig. 7, Sec. 3.2.3",
         test: |f| {
             let mut all = true;
-            for q in ["eps_loc_std", "omega_loc_std"] {
+            for q in [Column::eps_loc_std.name(), Column::omega_loc_std.name()] {
                 let v = |m: f64| run_value(f, 2.0, m, LOWEST_I, q).map(|p| p.0);
                 let (a, b, c) = (v(0.001)?, v(0.1)?, v(10.0)?);
                 all &= b < a && b < c;

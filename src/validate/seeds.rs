@@ -20,6 +20,7 @@
 use super::{Check, Outcome, Reference, ValidateError};
 use crate::analysis::fit::gamma_q;
 use crate::observe::steady::ORIENTATION_COLUMNS;
+use crate::observe::Column;
 use crate::sweep::index::{RunRow, RunsTable, SEED};
 use std::path::PathBuf;
 
@@ -36,21 +37,21 @@ pub const DEFAULT_DIRS: &[&str] = &[
 
 /// The quantities whose error bars are tested.
 pub const QUANTITIES: &[&str] = &[
-    "mu",
-    "p_yy",
-    "phi",
-    "z",
-    "N1_over_p",
-    "N2_over_p",
-    "S",
-    "theta",
-    "var_2theta",
-    "var_2phi",
-    "v2",
+    Column::mu.name(),
+    Column::p_yy.name(),
+    Column::phi.name(),
+    Column::z.name(),
+    Column::N1_over_p.name(),
+    Column::N2_over_p.name(),
+    Column::S.name(),
+    Column::theta.name(),
+    Column::var_2theta.name(),
+    Column::var_2phi.name(),
+    Column::v2.name(),
 ];
 
 /// Judged from above only (see the module documentation).
-const ONE_SIDED: &[&str] = &["p_yy"];
+const ONE_SIDED: &[&str] = &[Column::p_yy.name()];
 
 /// The pooled test of one quantity.
 #[derive(Clone, Debug, PartialEq)]
@@ -121,7 +122,7 @@ pub fn pool(tables: &[RunsTable]) -> Vec<(&'static str, Pooled)> {
             };
             for members in groups.iter().filter(|m| m.len() >= 2) {
                 let spheres = members[0]
-                    .param("particles.aspect_ratio")
+                    .param(crate::config::keys::name::ASPECT_RATIO)
                     .is_some_and(|a| a <= 1.0);
                 if spheres && ORIENTATION_COLUMNS.contains(&q) {
                     continue;
@@ -298,7 +299,9 @@ mod tests {
             std::fs::write(dir.path().join("runs.csv"), text).unwrap();
             let t = RunsTable::read(dir.path()).unwrap();
             let c = checks_of(&[t], &[dir.path().to_path_buf()]);
-            c.into_iter().find(|c| c.quantity == "mu").unwrap()
+            c.into_iter()
+                .find(|c| c.quantity == Column::mu.name())
+                .unwrap()
         };
         let honest = table(1.0, &mut rng);
         assert_eq!(honest.outcome, Outcome::Pass, "{honest:?}");

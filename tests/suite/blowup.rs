@@ -60,7 +60,11 @@ fn a_too_long_time_step_is_diagnosed_and_the_run_resumes_with_a_shorter_one() {
     assert!((sim.strain() - 1.0).abs() < 1e-3, "strain {}", sim.strain());
     assert_eq!(sim.dt(), dt);
     sim.check_health().unwrap();
-    let mu = outcome.summary.column("mu").mean.get();
+    let mu = outcome
+        .summary
+        .column(rodflow::observe::Column::mu)
+        .mean
+        .get();
     assert!(mu > 0.2 && mu < 1.0, "mu = {mu}");
 }
 

@@ -130,15 +130,16 @@ fn a_short_sheared_run_writes_every_observable() {
         "{balance}"
     );
     let rows = &outcome.rows;
-    let k = |c: &str| rodflow::observe::column(c);
+    use rodflow::observe::Column;
+    let k = |c: Column| c.index();
     for r in rows {
-        let p = r[k("mu_coll")]
-            + r[k("mu_slide")]
-            + r[k("mu_open")]
-            + r[k("mu")] * r[k("P_box")] / r[k("shear_power")];
+        let p = r[k(Column::mu_coll)]
+            + r[k(Column::mu_slide)]
+            + r[k(Column::mu_open)]
+            + r[k(Column::mu)] * r[k(Column::P_box)] / r[k(Column::shear_power)];
         assert_relative_eq!(
             p,
-            r[k("mu")] * (1.0 - r[k("power_residual")]),
+            r[k(Column::mu)] * (1.0 - r[k(Column::power_residual)]),
             max_relative = 1e-9
         );
     }

@@ -7,7 +7,7 @@
 //! volume fraction and stays, and at the volume a pressure-controlled run
 //! reached the pressure comes out at `p_y`.
 
-use rodflow::observe::column;
+use rodflow::observe::Column;
 use rodflow::runner::{run, Outcome, Silent};
 use rodflow::Config;
 
@@ -55,7 +55,11 @@ fn imposed_volume_is_reached_and_held() {
     let o = outcome_of(&format!(
         "[particles]\ncount = 300\n[shear]\ncontrol = \"volume\"\nvolume_fraction = {phi}\n[run]\nstrain = 2\n"
     ));
-    let (strain, phi_col, ly) = (column("strain"), column("phi"), column("Ly"));
+    let (strain, phi_col, ly) = (
+        Column::strain.index(),
+        Column::phi.index(),
+        Column::Ly.index(),
+    );
     let first = &o.rows[0];
     assert!(
         (first[phi_col] - phi).abs() > 1e-3,
