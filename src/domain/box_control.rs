@@ -118,7 +118,8 @@ impl BoxControl {
         }
     }
 
-    /// Change the imposed pressure (no effect on other controls).
+    /// Change the imposed pressure (a fixed box and an imposed volume have
+    /// none: no effect on them).
     pub fn set_target_pressure(&mut self, p: f64) {
         if let BoxControl::Pressure(b) = self {
             b.target = p;
@@ -131,7 +132,8 @@ impl BoxControl {
     }
 
     /// Switch the compression's constant rate off (the proportional law
-    /// alone from now on).
+    /// alone from now on; no effect on the other controls, which have
+    /// none).
     pub fn end_fast_compression(&mut self) {
         if let BoxControl::Pressure(b) = self {
             b.fast_compression = None;

@@ -35,7 +35,9 @@ pub const MAGIC: &[u8; 8] = b"RODFLOWC";
 /// 8: the observers as a list of registered observables.
 /// 11: `run.max_overlap_ratio` and the contacts' summed overlap.
 /// 12: the contact law as a model (`contact.law`, Hertz-Mindlin).
-/// 13: the box control as a model (`BoxControl`: barostat, imposed volume).
+/// 13: the box control as a model (`BoxControl`: barostat, imposed volume),
+/// the shear phase holding its schedule and observers, the derived
+/// quantities in the run state.
 pub const FORMAT_VERSION: u32 = 13;
 const FIXED: usize = 8 + 4 + 8 + 8 + 8 + 4 + 2;
 

@@ -183,6 +183,7 @@ impl Operations {
     /// Run the operations whose triggers fire at the start of shear.
     pub fn at_shear_start(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let Some(schedule) = ctx.state.schedule() else {
+            debug_assert!(false, "the shear starts with its schedule");
             return Ok(());
         };
         for (trigger, op) in &mut self.list {
@@ -199,6 +200,7 @@ impl Operations {
         for (trigger, op) in &mut self.list {
             // The schedule as it is now: the stop rule may move its end.
             let Some(schedule) = ctx.state.schedule() else {
+                debug_assert!(false, "a shear step has its schedule");
                 break;
             };
             let at = Moment::Step {

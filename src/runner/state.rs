@@ -19,9 +19,6 @@ impl crate::io::checkpoint::Consistent for RunState {
     /// configured size, the time-series rows of the right width.
     fn check(&self) -> Result<(), String> {
         self.config.validate().map_err(|e| e.to_string())?;
-        if self.derived != self.config.derived() {
-            return Err("its derived quantities are not its configuration's".into());
-        }
         self.sim.check_consistency()?;
         if self.sim.particles.len() != self.config.particles.count {
             return Err(format!(
@@ -156,7 +153,9 @@ pub struct RunState {
     /// The configuration, [`Config::normalised`].
     pub config: Config,
     /// `config.derived()`, computed once (when the run starts and when a
-    /// resume changes the configuration).
+    /// resume changes the configuration) and kept with the state, so a run
+    /// resumed on another machine goes on with the values it had (its
+    /// `dt` is the simulation's own).
     pub derived: Derived,
     pub phase: Phase,
     pub sim: Simulation,
