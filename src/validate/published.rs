@@ -298,7 +298,8 @@ pub const CLAIMS: &[Claim] = &[
             let betas: Vec<(f64, f64)> = f
                 .fits
                 .iter()
-                .filter(|g| g.quantity == Column::mu.name() && same(group_value(g, ALPHA).unwrap_or(1.0), 2.0))
+                .filter(|g| g.quantity == Column::mu.name())
+                .filter(|g| same(group_value(g, ALPHA).unwrap_or(1.0), 2.0))
                 .filter_map(|g| g.determined().map(|fit| (fit.beta, fit.beta_err)))
                 .collect();
             (!betas.is_empty()).then(|| betas.iter().all(|&(b, e)| beta_in_range(b, e)))
