@@ -8,18 +8,38 @@ runs.csv with the same columns), so the comparison stays on record.
 
     python3 validation/transient/adopt.py validation/paper/grid validation/paper/reruns validation/transient/replaced.csv
 
-Runs whose grid row is already the rerun's are left alone. The grid's
+The configurations must agree in every key of the grid's config.toml
+(a newer version may add keys). Runs whose grid row is already the
+rerun's are left alone. The grid's
 runs.csv is written to a temporary file and renamed (atomic).
 """
 import csv
 import os
 import shutil
 import sys
+import tomllib
 
 # What a run directory in the repository holds (the rest is ignored by git).
 KEPT = ["summary.json", "config.toml", "log.txt", "observables.json", "local_deformation.csv",
         "orientation_histograms.csv", "surface_map.csv", "velocity_autocorrelation.csv",
-        "velocity_distribution.csv"]
+        "velocity_distribution.csv", "sweep_status.json"]
+
+
+def flat(path):
+    """The keys and values of a config.toml, `section.key` -> value."""
+    out = {}
+    for section, keys in tomllib.load(open(path, "rb")).items():
+        for k, v in keys.items():
+            out[f"{section}.{k}"] = v
+    return out
+
+
+def same_run(old, new):
+    """Whether the rerun's configuration is the old run's: every key of
+    the old config.toml has the same value in the new one (keys a newer
+    version added are allowed: their defaults keep the old behaviour)."""
+    a, b = flat(old), flat(new)
+    return [k for k in a if a[k] != b.get(k)]
 
 
 def main():
@@ -35,8 +55,9 @@ def main():
         n = r["run"]
         if n not in new or new[n] == r:
             continue
-        if open(os.path.join(grid, "runs", n, "config.toml")).read() != open(os.path.join(reruns, "runs", n, "config.toml")).read():
-            sys.exit(f"{n}: the rerun's config.toml differs from the grid's: not the same run")
+        differ = same_run(os.path.join(grid, "runs", n, "config.toml"), os.path.join(reruns, "runs", n, "config.toml"))
+        if differ:
+            sys.exit(f"{n}: the rerun's configuration differs from the grid's in {', '.join(differ)}: not the same run")
         old_kept.append(r)
         src, dst = os.path.join(reruns, "runs", n), os.path.join(grid, "runs", n)
         for name in os.listdir(dst):
