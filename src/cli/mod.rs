@@ -35,6 +35,7 @@ pub enum CheckGroup {
     Literature,
     Paper,
     Seeds,
+    Barostat,
 }
 
 impl CheckGroup {
@@ -45,6 +46,7 @@ impl CheckGroup {
             CheckGroup::Literature => crate::validate::LITERATURE,
             CheckGroup::Paper => crate::validate::PAPER,
             CheckGroup::Seeds => crate::validate::seeds::SEEDS,
+            CheckGroup::Barostat => crate::validate::barostat::BAROSTAT,
         }
     }
 }
@@ -176,9 +178,10 @@ pub enum Command {
         /// The groups whose failed checks make the exit code 2 (every
         /// failed check is reported either way). The default asks that the
         /// code be right: agree with LAMMPS and with the published limits
-        /// of spheres. The paper's findings (`paper`) and the seed check of
-        /// the error bars (`seeds`) are results, which a correct code may
-        /// fail: name them to count them too.
+        /// of spheres. The paper's findings (`paper`), the seed check of
+        /// the error bars (`seeds`) and the barostat's bias (`barostat`)
+        /// are results, which a correct code may fail: name them to count
+        /// them too.
         #[arg(long, value_delimiter = ',', default_value = "lammps,literature")]
         fail_on: Vec<CheckGroup>,
     },
@@ -329,8 +332,9 @@ fn counted_failures(
         .collect();
     let line = format!(
         "{uncounted} failed check{} ({}): results, not faults: the paper's findings the data \
-         disagree with (validation/paper/README.md says which and why) or the seed check of \
-         the error bars (validation/seeds/README.md); reported, not counted in the exit code \
+         disagree with (validation/paper/README.md says which and why), the seed check of \
+         the error bars (validation/seeds/README.md) or the barostat's bias \
+         (validation/barostat/README.md); reported, not counted in the exit code \
          (--fail-on {} counts them)",
         if uncounted == 1 { "" } else { "s" },
         groups.join(", "),

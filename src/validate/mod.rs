@@ -15,12 +15,16 @@
 //! - [`seeds`]: the error bars against the scatter of runs that differ
 //!   only in their seed (by default the committed sweeps of the barostat's
 //!   gain scans, `validation/barostat/`).
+//! - [`barostat`]: the campaign's pressure control (`g = 1`, 1000 grains)
+//!   against the 4000-grain runs of both controls and against a quarter of
+//!   the gain (`validation/barostat/`).
 //!
 //! A check passes when rodflow and the reference differ by at most
 //! `max(3 combined standard errors, the stated tolerance)`; a range
 //! reference passes when the value is inside it or within 2 standard
 //! errors of it.
 
+pub mod barostat;
 pub mod lammps;
 pub mod published;
 pub mod report;
@@ -296,6 +300,7 @@ pub fn run(options: &Options, say: &(dyn Fn(&str) + Sync)) -> Result<Vec<Check>,
     checks.extend(published::literature(fits.as_ref()));
     checks.extend(published::paper(fits.as_ref()));
     checks.extend(seeds::run(&options.seeds)?);
+    checks.extend(barostat::run(&[])?);
     Ok(checks)
 }
 
