@@ -55,11 +55,16 @@ def main():
         n = r["run"]
         if n not in new or new[n] == r:
             continue
-        differ = same_run(os.path.join(grid, "runs", n, "config.toml"), os.path.join(reruns, "runs", n, "config.toml"))
-        if differ:
-            sys.exit(f"{n}: the rerun's configuration differs from the grid's in {', '.join(differ)}: not the same run")
-        old_kept.append(r)
         src, dst = os.path.join(reruns, "runs", n), os.path.join(grid, "runs", n)
+        if r["status"] == "done":
+            differ = same_run(os.path.join(dst, "config.toml"), os.path.join(src, "config.toml"))
+            if differ:
+                sys.exit(f"{n}: the rerun's configuration differs from the grid's in {', '.join(differ)}: not the same run")
+            old_kept.append(r)
+        elif r["status"] != "pending":
+            print(f"{n}: {r['status']} in the grid (a worker may hold it): left alone")
+            continue
+        os.makedirs(dst, exist_ok=True)
         for name in os.listdir(dst):
             p = os.path.join(dst, name)
             if os.path.isfile(p) and name in KEPT:
@@ -84,7 +89,7 @@ def main():
         if not exists:
             w.writeheader()
         w.writerows(old_kept)
-    print(f"{moved} runs adopted; their old rows appended to {replaced}")
+    print(f"{moved} runs adopted; {len(old_kept)} old rows appended to {replaced}")
 
 
 if __name__ == "__main__":
