@@ -299,6 +299,27 @@ impl RunsTable {
 /// differ only in it are combined by [`RunsTable::combine_seeds`].
 pub const SEED: &str = crate::config::keys::name::SEED;
 
+/// The mean of one quantity over seeds, its error the larger of the
+/// seeds' errors combined (`sqrt(sum e^2) / n`) and the scatter of their
+/// means (`sd / sqrt(n)`); either alone where the other is not finite.
+pub fn mean_over_seeds(values: &[Measured]) -> Measured {
+    let n = values.len() as f64;
+    let mean = values.iter().map(|v| v.mean).sum::<f64>() / n;
+    let stated = values.iter().map(|v| v.err * v.err).sum::<f64>().sqrt() / n;
+    let scatter = if values.len() > 1 {
+        (values.iter().map(|v| (v.mean - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt()
+    } else {
+        f64::NAN
+    };
+    let err = match (stated.is_finite(), scatter.is_finite()) {
+        (true, true) => stated.max(scatter),
+        (true, false) => stated,
+        (false, true) => scatter,
+        (false, false) => f64::NAN,
+    };
+    Measured { mean, err }
+}
+
 impl RunsTable {
     /// The finished runs with runs that differ only in [`SEED`] combined
     /// into one row: each quantity the mean over the seeds, its error the
@@ -334,28 +355,13 @@ impl RunsTable {
                 let mut out = rows[0].clone();
                 out.params.remove(SEED);
                 out.quantities.clear();
-                let n = rows.len() as f64;
                 for q in quantities() {
                     let values: Vec<Measured> = rows.iter().filter_map(|r| r.measured(q)).collect();
                     if values.len() != rows.len() {
                         continue;
                     }
-                    let mean = values.iter().map(|v| v.mean).sum::<f64>() / n;
-                    let stated = values.iter().map(|v| v.err * v.err).sum::<f64>().sqrt() / n;
-                    let scatter = if values.len() > 1 {
-                        (values.iter().map(|v| (v.mean - mean).powi(2)).sum::<f64>() / (n - 1.0))
-                            .sqrt()
-                            / n.sqrt()
-                    } else {
-                        f64::NAN
-                    };
-                    let err = match (stated.is_finite(), scatter.is_finite()) {
-                        (true, true) => stated.max(scatter),
-                        (true, false) => stated,
-                        (false, true) => scatter,
-                        (false, false) => f64::NAN,
-                    };
-                    out.quantities.insert(q.to_string(), Measured { mean, err });
+                    out.quantities
+                        .insert(q.to_string(), mean_over_seeds(&values));
                 }
                 out.seeds = rows.len();
                 out
@@ -421,6 +427,17 @@ mod tests {
             parameters: vec!["shear.inertial_number".into(), SEED.into()],
             rows,
         }
+    }
+
+    #[test]
+    fn one_quantity_over_seeds_takes_the_larger_of_stated_and_scatter() {
+        let m = |mean, err| Measured { mean, err };
+        let c = mean_over_seeds(&[m(1.0, 0.1), m(1.0, 0.1)]);
+        assert_eq!(c.mean, 1.0);
+        assert!((c.err - 0.1 / 2f64.sqrt()).abs() < 1e-12);
+        let c = mean_over_seeds(&[m(1.0, 0.001), m(2.0, 0.001)]);
+        assert_eq!(c.mean, 1.5);
+        assert!((c.err - 0.5).abs() < 1e-12);
     }
 
     #[test]

@@ -17,8 +17,9 @@
 //! (`validation/barostat/README.md`). The error of a mean over seeds is
 //! the larger of the seeds' stated errors combined and their scatter.
 
-use super::{Check, Outcome, Reference, ValidateError};
+use super::{Check, Reference, ValidateError};
 use crate::observe::{Column, Summary};
+use crate::sweep::index::{mean_over_seeds, Measured};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -90,35 +91,40 @@ fn read_run(dir: &Path) -> Option<Run> {
     })
 }
 
-/// The mean over seeds and its error (see the module documentation).
-fn combined(values: &[(f64, f64)]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let mean = values.iter().map(|v| v.0).sum::<f64>() / n;
-    let stated = values.iter().map(|v| v.1 * v.1).sum::<f64>().sqrt() / n;
-    let scatter = if values.len() > 1 {
-        (values.iter().map(|v| (v.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt()
-    } else {
-        0.0
-    };
-    (mean, stated.max(scatter))
-}
-
-/// The seeds' means of `mu` and `N2/p` per point, grain count and control.
+/// The seeds' means of `mu` and `N2/p` per point, grain count and control
+/// (`(mean, stderr)`, combined by [`mean_over_seeds`]), and how many seeds.
 pub type Groups = BTreeMap<Key, ((f64, f64), (f64, f64), usize)>;
 
+fn measured((mean, err): (f64, f64)) -> Measured {
+    Measured { mean, err }
+}
+
+fn pair(m: Measured) -> (f64, f64) {
+    (m.mean, m.err)
+}
+
 fn groups(runs: &[Run]) -> Groups {
-    let mut raw: BTreeMap<Key, (Vec<(f64, f64)>, Vec<(f64, f64)>)> = BTreeMap::new();
+    let mut raw: BTreeMap<Key, (Vec<Measured>, Vec<Measured>)> = BTreeMap::new();
     for r in runs {
         if !(r.mu.0.is_finite() && r.n2.0.is_finite()) {
             continue;
         }
         let key = (r.point.map(f64::to_bits), r.particles, r.control);
         let entry = raw.entry(key).or_default();
-        entry.0.push(r.mu);
-        entry.1.push(r.n2);
+        entry.0.push(measured(r.mu));
+        entry.1.push(measured(r.n2));
     }
     raw.into_iter()
-        .map(|(k, (mu, n2))| (k, (combined(&mu), combined(&n2), mu.len())))
+        .map(|(k, (mu, n2))| {
+            (
+                k,
+                (
+                    pair(mean_over_seeds(&mu)),
+                    pair(mean_over_seeds(&n2)),
+                    mu.len(),
+                ),
+            )
+        })
         .collect()
 }
 
@@ -178,18 +184,13 @@ pub fn checks_of(g: &Groups) -> Vec<Check> {
     out
 }
 
-/// The checks on the runs under `dirs` (none: those of [`DEFAULT_DIRS`]
-/// that are here).
-pub fn run(dirs: &[PathBuf]) -> Result<Vec<Check>, ValidateError> {
-    let dirs: Vec<PathBuf> = if dirs.is_empty() {
-        DEFAULT_DIRS
-            .iter()
-            .map(PathBuf::from)
-            .filter(|d| d.is_dir())
-            .collect()
-    } else {
-        dirs.to_vec()
-    };
+/// The checks on the runs of those of [`DEFAULT_DIRS`] that are here.
+pub fn run() -> Result<Vec<Check>, ValidateError> {
+    let dirs: Vec<PathBuf> = DEFAULT_DIRS
+        .iter()
+        .map(PathBuf::from)
+        .filter(|d| d.is_dir())
+        .collect();
     let mut runs = Vec::new();
     for d in &dirs {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(d)
@@ -205,23 +206,19 @@ pub fn run(dirs: &[PathBuf]) -> Result<Vec<Check>, ValidateError> {
     }
     let checks = checks_of(&groups(&runs));
     if checks.is_empty() {
-        return Ok(vec![Check {
-            group: BAROSTAT,
-            case: "barostat".into(),
-            quantity: "mu, N2_over_p".into(),
-            value: f64::NAN,
-            error: f64::NAN,
-            reference: Reference::Value {
+        return Ok(vec![Check::no_data(
+            BAROSTAT,
+            "barostat".into(),
+            "mu, N2_over_p",
+            Reference::Value {
                 mean: f64::NAN,
                 error: f64::NAN,
             },
-            tolerance: 0.0,
-            outcome: Outcome::NoData,
-            note: format!(
+            format!(
                 "no g = 1 runs at 1000 grains with a reference under {} (run from the repository's root)",
                 DEFAULT_DIRS.join(", ")
             ),
-        }]);
+        )]);
     }
     Ok(checks)
 }
@@ -229,6 +226,7 @@ pub fn run(dirs: &[PathBuf]) -> Result<Vec<Check>, ValidateError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::validate::Outcome;
 
     fn key(n: usize, c: Control) -> Key {
         ([2.0f64, 1.0, 0.1].map(f64::to_bits), n, c)
@@ -262,15 +260,5 @@ mod tests {
         assert_eq!(checks[2].outcome, Outcome::Fail, "{outcomes:?}");
         assert_eq!(checks[3].outcome, Outcome::Pass, "{outcomes:?}");
         assert!(checks[2].note.contains("g = 0.25 at 1000 grains (4 seeds)"));
-    }
-
-    #[test]
-    fn seeds_combine_with_the_larger_of_stated_and_scatter() {
-        let (m, e) = combined(&[(1.0, 0.1), (1.0, 0.1)]);
-        assert_eq!(m, 1.0);
-        assert!((e - 0.1 / 2f64.sqrt()).abs() < 1e-12);
-        let (m, e) = combined(&[(1.0, 0.001), (2.0, 0.001)]);
-        assert_eq!(m, 1.5);
-        assert!((e - 0.5).abs() < 1e-12);
     }
 }

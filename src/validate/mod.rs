@@ -176,6 +176,27 @@ impl Check {
         }
     }
 
+    /// A check whose data are not there: `note` says what is missing.
+    pub fn no_data(
+        group: &'static str,
+        case: String,
+        quantity: &str,
+        reference: Reference,
+        note: String,
+    ) -> Self {
+        Check {
+            group,
+            case,
+            quantity: quantity.to_string(),
+            value: f64::NAN,
+            error: f64::NAN,
+            reference,
+            tolerance: 0.0,
+            outcome: Outcome::NoData,
+            note,
+        }
+    }
+
     /// A statement about the data; `None` when the data are missing.
     pub fn claim(case: String, quantity: &str, holds: Option<bool>, note: String) -> Self {
         Check {
@@ -300,7 +321,7 @@ pub fn run(options: &Options, say: &(dyn Fn(&str) + Sync)) -> Result<Vec<Check>,
     checks.extend(published::literature(fits.as_ref()));
     checks.extend(published::paper(fits.as_ref()));
     checks.extend(seeds::run(&options.seeds)?);
-    checks.extend(barostat::run(&[])?);
+    checks.extend(barostat::run()?);
     Ok(checks)
 }
 

@@ -234,23 +234,19 @@ pub fn run(dirs: &[PathBuf]) -> Result<Vec<Check>, ValidateError> {
         dirs.to_vec()
     };
     if dirs.is_empty() {
-        return Ok(vec![Check {
-            group: SEEDS,
-            case: "seeds".into(),
-            quantity: "every error bar".into(),
-            value: f64::NAN,
-            error: f64::NAN,
-            reference: Reference::Range {
+        return Ok(vec![Check::no_data(
+            SEEDS,
+            "seeds".into(),
+            "every error bar",
+            Reference::Range {
                 low: f64::NAN,
                 high: f64::NAN,
             },
-            tolerance: 0.0,
-            outcome: Outcome::NoData,
-            note: format!(
+            format!(
                 "none of {} here (run from the repository's root, or name sweeps with --seeds)",
                 DEFAULT_DIRS.join(", ")
             ),
-        }]);
+        )]);
     }
     let tables = dirs
         .iter()
