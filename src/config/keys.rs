@@ -181,7 +181,7 @@ keys! {
         v => v > 0.0, "a positive strain interval";
     "output" output.measure_every_steps (resumable): "steps between the measured steps (stress, powers, contacts) that a row averages; 1 = every step",
         v => (1..=100_000).contains(&v), "1 (every step) <= steps <= 100000; 10 is the default";
-    "output" output.transient (resumable): "end of the start-up transient: \"auto\" (MSER-5 on mu, p_yy, phi, z; rods: then until S and theta settle) or \"fixed\" (average_from)";
+    "output" output.transient (resumable): "end of the start-up transient: \"auto\" (MSER-5 on mu, p_yy, phi, z; rods: then until S and theta settle and the window does not start inside a relaxation of mu, S, theta) or \"fixed\" (average_from)";
     "output" output.average_from (resumable): "with transient = \"fixed\": fraction of the run after which summary.json averages",
         v => (0.0..1.0).contains(&v), "0 <= fraction < 1 of the run";
     "output" output.block_strain: "strain per block of the distributions; blocks after the transient are summed",

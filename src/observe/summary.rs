@@ -207,8 +207,9 @@ pub struct Drift {
 /// Rods: the first row, from `from` on and at most `limit`, in steps of
 /// 5 batches, after which none of [`SLOW_COLUMNS`] trends: each is judged
 /// (its fluctuations' correlation time measured) and does not drift
-/// ([`drift`]). `None`: they still trend, or cannot be judged, wherever
-/// the window starts before `limit`.
+/// ([`drift`]), and the window does not start inside a relaxation of
+/// [`START_COLUMNS`] ([`starts_settled`]). `None`: they still trend, or
+/// cannot be judged, wherever the window starts before `limit`.
 pub fn settled_from(rows: &[Row], from: usize, limit: usize) -> Option<usize> {
     let step = 5 * BATCH;
     let mut cut = from;
@@ -218,12 +219,60 @@ pub fn settled_from(rows: &[Row], from: usize, limit: usize) -> Option<usize> {
             && SLOW_COLUMNS
                 .iter()
                 .all(|c| column_drift(rest, c) == Ok(None))
+            && START_COLUMNS.iter().all(|c| starts_settled(rows, rest, c))
         {
             return Some(cut);
         }
         cut += step;
     }
     None
+}
+
+/// Columns whose value at the start of a rod's window must already be the
+/// steady one ([`starts_settled`]).
+pub const START_COLUMNS: &[&str] = &[Column::mu.name(), Column::S.name(), Column::theta.name()];
+
+/// The part of the relaxation ([`starts_settled`]) a window's start may
+/// still show.
+pub const START_SHARE: f64 = 0.1;
+
+/// Whether the window `rest` (the tail of `rows`) starts settled in column
+/// `name`: the mean of its first fifth lies within the larger of
+/// [`DRIFT_SIGMAS`] combined standard errors and [`START_SHARE`] of the
+/// relaxation (the distance of the run's first unit of strain from the
+/// steady value) of the mean of its second half, both errors with the
+/// second half's correlation time. The halves test of [`drift`] judges the
+/// fluctuations about a straight line; a relaxation in the first part of
+/// the window is curved and, read as slow noise about the line, widens the
+/// halves' errors until it passes: this test catches it. Where the first
+/// fifth is too short for its error (the second half's correlation time
+/// is too long, or cannot be measured: the slow wandering of the
+/// orientation at high friction) it does not judge, and the halves test
+/// decides alone.
+fn starts_settled(rows: &[Row], rest: &[Row], name: &str) -> bool {
+    let k = column(name);
+    let x: Vec<f64> = rest.iter().map(|r| r[k]).collect();
+    if !x.iter().all(|v| v.is_finite()) {
+        return true;
+    }
+    let (head, tail) = (&x[..x.len() / 5], &x[x.len() / 2..]);
+    let (tau, _) = ar1_error(tail);
+    let ((m1, e1), (m2, e2)) = (mean_with_tau(head, tau), mean_with_tau(tail, tau));
+    if !(e1.is_finite() && e2.is_finite()) {
+        return true;
+    }
+    let first: Vec<f64> = rows
+        .iter()
+        .take_while(|r| r[col::strain] <= 1.0)
+        .map(|r| r[k])
+        .filter(|v| v.is_finite())
+        .collect();
+    let relaxation = if first.is_empty() {
+        0.0
+    } else {
+        (first.iter().sum::<f64>() / first.len() as f64 - m2).abs()
+    };
+    (m1 - m2).abs() <= (DRIFT_SIGMAS * e1.hypot(e2)).max(START_SHARE * relaxation)
 }
 
 /// The drift check of a window: the columns that drift, and those whose
@@ -587,6 +636,48 @@ mod tests {
         config.particles.aspect_ratio = 1.0;
         let spheres = steady_window(&rows, &config);
         assert!(rods.first_row > spheres.first_row, "{rods:?} {spheres:?}");
+    }
+
+    /// Rows 0.01 strain apart whose `theta` and `S` relax towards their
+    /// steady values as `exp(-k / 150)` (a curved relaxation, as the
+    /// alignment's) and whose other columns are noise.
+    fn relaxing(n: usize) -> Vec<Row> {
+        let mut rows = aligning(n);
+        for (k, r) in rows.iter_mut().enumerate() {
+            let jitter = ((k * 7919) % 101) as f64 / 101.0 - 0.5;
+            let e = (-(k as f64) / 150.0).exp();
+            r[col::strain] = 0.01 * (k + 1) as f64;
+            r[col::theta] = 15.0 + 20.0 * e + 0.3 * jitter;
+            r[col::S] = 0.5 - 0.2 * e + 0.003 * jitter;
+        }
+        rows
+    }
+
+    #[test]
+    fn a_window_does_not_start_inside_a_curved_relaxation() {
+        let rows = relaxing(1000);
+        // From row 150 theta is still 7 degrees above its steady value.
+        assert!(!starts_settled(&rows, &rows[150..], "theta"));
+        assert!(!starts_settled(&rows, &rows[150..], "S"));
+        // From row 700 (0.2 degrees off) it has settled; noise has too.
+        assert!(starts_settled(&rows, &rows[700..], "theta"));
+        assert!(starts_settled(&rows, &rows[700..], "S"));
+        assert!(starts_settled(&rows, &rows[150..], "mu"));
+        // The window waits for it: what is left of the relaxation over
+        // its first fifth is within a tenth of the relaxation (the first
+        // unit of strain's distance from the steady value), and it starts
+        // no later than it needs to.
+        let w = steady_window(&rows, &Config::default());
+        assert!(!w.at_limit, "{w:?}");
+        let excess = |rows: std::ops::Range<usize>| {
+            let n = rows.len() as f64;
+            rows.map(|k| 20.0 * (-(k as f64) / 150.0).exp())
+                .sum::<f64>()
+                / n
+        };
+        let head = excess(w.first_row..w.first_row + (1000 - w.first_row) / 5);
+        assert!(head < 0.1 * excess(0..100) + 0.05, "{w:?}: {head}");
+        assert!(w.first_row < 400, "{w:?}");
     }
 
     #[test]

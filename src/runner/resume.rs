@@ -120,7 +120,16 @@ pub fn resume(
             }
         ));
         let changed = state.config != config.normalised();
+        let was_finished = state.phase.is_finished();
         apply_changes(&mut state, &config);
+        if was_finished && !state.phase.is_finished() && !changed {
+            monitor.info(&format!(
+                "the run stopped at strain {:.4} before its rows meet the stop rule of \
+                 run.target_stderr (as this version judges it): it shears on, by \
+                 output.block_strain, until they do or run.max_strain = {}",
+                state.sim.strain, config.run.max_strain
+            ));
+        }
         if state.phase.is_finished() {
             monitor.info(&format!(
                 "the run is finished at strain {:.4}; extend it with --set run.strain=... \
@@ -168,11 +177,16 @@ pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
     Ok(())
 }
 
-/// Bring a loaded state in line with a resumed configuration.
+/// Bring a loaded state in line with a resumed configuration; a finished
+/// run that stops on `run.target_stderr` and whose rows do not meet the
+/// stop rule (as this version judges it: a run made by a version whose
+/// rule stopped earlier) shears on, by blocks, up to `run.max_strain`, as
+/// it would have if it had been run with this version.
 fn apply_changes(state: &mut RunState, config: &Config) {
     let old = state.config.clone();
     let new = config.normalised();
     if old == new {
+        reopen_unmet(state, config);
         return;
     }
     let d = config.derived();
@@ -188,6 +202,8 @@ fn apply_changes(state: &mut RunState, config: &Config) {
         || old.run.strain != new.run.strain
         || old.run.target_stderr != new.run.target_stderr
         || old.run.max_strain != new.run.max_strain;
+    // A run that already meets a (new) error-bar target stays finished.
+    let met = state.phase.is_finished() && meets_target(state, config);
     if reschedule {
         match &mut state.phase {
             Phase::Compressing(_) => {}
@@ -196,11 +212,6 @@ fn apply_changes(state: &mut RunState, config: &Config) {
             }
             Phase::Finished(shear) => {
                 let s = Schedule::resumed(config, &d, &state.sim, shear.schedule);
-                // A run that already meets a (new) error-bar target stays
-                // finished.
-                let met = config.run.target_stderr > 0.0
-                    && state.sim.strain >= config.run.strain
-                    && summary::Precision::of(&state.rows, config).meets(config.run.target_stderr);
                 if s.end > state.sim.step && !met {
                     // Once per resume: the observers go on from where they were.
                     let mut reopened = shear.clone();
@@ -212,6 +223,30 @@ fn apply_changes(state: &mut RunState, config: &Config) {
     }
     state.config = new;
     state.derived = d;
+    reopen_unmet(state, config);
+}
+
+/// Whether `rows` meet `config`'s stop rule: an error-bar target that
+/// the run's rows reach, past `run.strain`.
+fn meets_target(state: &RunState, config: &Config) -> bool {
+    config.run.target_stderr > 0.0
+        && state.sim.strain >= config.run.strain
+        && summary::Precision::of(&state.rows, config).meets(config.run.target_stderr)
+}
+
+/// A finished run with `run.target_stderr` whose rows do not meet it and
+/// which has strain left before `run.max_strain` goes on by a block.
+fn reopen_unmet(state: &mut RunState, config: &Config) {
+    let Phase::Finished(shear) = &state.phase else {
+        return;
+    };
+    if config.run.target_stderr <= 0.0 || meets_target(state, config) {
+        return;
+    }
+    let mut reopened = shear.clone();
+    if reopened.schedule.extend(config, &state.derived, &state.sim) {
+        state.phase = Phase::Shearing(reopened);
+    }
 }
 
 /// Rename unreadable checkpoints to `*.ckpt.unreadable`: kept for

@@ -62,9 +62,14 @@ fn read(dir: &Path, file: &str) -> Vec<u8> {
 
 #[test]
 fn a_run_goes_on_until_its_error_bar_is_small_enough_and_says_why_it_stopped() {
+    // Spheres: how the run goes on is the point here, not how long 200
+    // rods take to align (which may exceed any max_strain this test can
+    // afford; `an_extended_run_resumes_bit_for_bit` runs rods).
+    let spheres = || vec!["particles.aspect_ratio=1.0".to_string()];
+    let with = |extra: Vec<String>| [spheres(), extra].concat();
     let root = tempfile::tempdir().unwrap();
     let plain = root.path().join("plain");
-    run(&plain, &[]);
+    run(&plain, &spheres());
     let s = summary(&plain);
     assert_eq!(s["run"]["stopped"]["reason"], "strain");
     let e0 = s["mu"]["stderr"].as_f64().unwrap();
@@ -73,7 +78,7 @@ fn a_run_goes_on_until_its_error_bar_is_small_enough_and_says_why_it_stopped() {
     // A target below the error bar at run.strain: the run goes on.
     let goal = 0.6 * e0;
     let long = root.path().join("long");
-    run(&long, &target(goal, 12.0));
+    run(&long, &with(target(goal, 12.0)));
     let s = summary(&long);
     let stopped = &s["run"]["stopped"];
     assert_eq!(stopped["reason"], "target_stderr", "{stopped}");
@@ -96,7 +101,7 @@ fn a_run_goes_on_until_its_error_bar_is_small_enough_and_says_why_it_stopped() {
     // An unreachable target stops at run.max_strain, with a warning.
     let capped = root.path().join("capped");
     let mut sets: Vec<String> = SETS.iter().map(|s| s.to_string()).collect();
-    sets.extend(target(1e-5, 2.5));
+    sets.extend(with(target(1e-5, 2.5)));
     let mut c = Command::new(BIN);
     c.args(["run", "--out", capped.to_str().unwrap()]);
     for s in &sets {
@@ -178,5 +183,37 @@ fn an_extended_run_resumes_bit_for_bit() {
     assert_eq!(
         summary(&late)["run"]["stopped"],
         summary(&reference)["run"]["stopped"]
+    );
+}
+
+#[test]
+fn a_finished_run_whose_rows_no_longer_meet_its_stop_rule_goes_on() {
+    // A run stopped on its error bar, resumed with a stop rule its rows do
+    // not meet (here a window of the last 5 % only, where mu's error bar
+    // is above the target; a newer version's steady window does the same
+    // to a run an older one stopped too early): it shears on by blocks
+    // from where it stopped, its rows those of the stopped run and more.
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("run");
+    let spheres = "particles.aspect_ratio=1.0".to_string();
+    run(&dir, &[vec![spheres], target(0.05, 12.0)].concat());
+    let before = summary(&dir)["run"]["strain"].as_f64().unwrap();
+    assert!(before < 11.0, "stopped at {before}: nothing left to go on");
+    let rows = read(&dir, "timeseries.csv");
+    finish(rodflow(
+        &["resume", dir.to_str().unwrap()],
+        &[
+            "output.transient=fixed".to_string(),
+            "output.average_from=0.95".to_string(),
+        ],
+    ));
+    let s = summary(&dir);
+    let after = s["run"]["strain"].as_f64().unwrap();
+    assert!(after > before + 0.4, "{before} -> {after}");
+    assert!(read(&dir, "timeseries.csv").starts_with(&rows));
+    assert_eq!(
+        s["steady_window"]["method"], "fixed",
+        "{}",
+        s["steady_window"]
     );
 }
