@@ -83,14 +83,14 @@ pub enum RunError {
     Config(#[from] ConfigError),
     #[error(transparent)]
     Sim(#[from] SimError),
-    #[error("{}", blow_up_text(.source, .phase, .checkpoint, .dir, *.suggested_dt))]
+    #[error("{}", blow_up_text(.source, .phase, .checkpoint, .dir, .remedy))]
     BlowUp {
         source: SimError,
         phase: &'static str,
         /// The newest checkpoint written before the blow-up.
         checkpoint: Option<PathBuf>,
         dir: PathBuf,
-        suggested_dt: f64,
+        remedy: Remedy,
     },
     #[error(
         "interrupted ({progress}); checkpoint {} written. Resume with: rodflow resume {}",
@@ -141,23 +141,43 @@ fn outlier_text(overlap: f64, mean: f64, ratio: f64) -> String {
     }
 }
 
+/// What helps after a blow-up.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Remedy {
+    /// Continue from the last checkpoint with this shorter time step.
+    ShorterStep { dt: f64 },
+    /// The box became too thin for the neighbour search: no time step
+    /// helps, a new run with at least this many particles does.
+    MoreParticles { count: u64 },
+}
+
 fn blow_up_text(
     source: &SimError,
     phase: &str,
     checkpoint: &Option<PathBuf>,
     dir: &Path,
-    suggested_dt: f64,
+    remedy: &Remedy,
 ) -> String {
-    match checkpoint {
-        Some(c) => format!(
+    match (remedy, checkpoint) {
+        (Remedy::MoreParticles { count }, _) => format!(
+            "{source} (during the {phase}): the grains packed denser than this box of particles \
+             allows (at imposed pressure only L_y shrinks, and long rods pack denser as they \
+             align). No time step helps; start a new run with more particles, \
+             particles.count >= {count}{}",
+            checkpoint.as_ref().map_or(String::new(), |c| format!(
+                " (the last good checkpoint, {}, holds the state before)",
+                c.display()
+            ))
+        ),
+        (Remedy::ShorterStep { dt }, Some(c)) => format!(
             "{source} (during the {phase}).\nThe last good checkpoint is {}; continue from it \
-             with a shorter time step: rodflow resume {} --set run.dt={suggested_dt:.4e}",
+             with a shorter time step: rodflow resume {} --set run.dt={dt:.4e}",
             c.display(),
             dir.display()
         ),
-        None => format!(
+        (Remedy::ShorterStep { dt }, None) => format!(
             "{source} (during the {phase}); no checkpoint was written yet: start again with a \
-             shorter run.dt (e.g. {suggested_dt:.4e})"
+             shorter run.dt (e.g. {dt:.4e})"
         ),
     }
 }

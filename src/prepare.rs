@@ -267,6 +267,52 @@ pub fn compressed_packing(
 }
 
 /// Turn a compressed packing into a sheared one (step 4).
+/// The volume fraction up to which the box can shrink before the neighbour
+/// search has to stop the run is compared with this one.
+pub const SAFE_VOLUME_FRACTION: f64 = 0.64;
+
+/// At imposed pressure only `L_y` moves: rods that align pack denser than
+/// they were prepared (at alpha = 8, 0.38 prepared, beyond 0.47 sheared),
+/// and the box thins until its side is no longer wider than twice the
+/// list cutoff. The warning, at the start of the shear, when that happens
+/// below [`SAFE_VOLUME_FRACTION`]: the volume fraction at which the run
+/// would stop, and the particle count that is safe up to it (every side
+/// scales as `count^(1/3)` at a given volume fraction).
+pub fn thinning_warning(sim: &Simulation, config: &Config) -> Option<String> {
+    if config.shear.control != crate::config::ControlKind::Pressure {
+        return None;
+    }
+    let smallest_skin = sim
+        .neighbours
+        .skin_range
+        .map_or(sim.neighbours.skin(), |r| r.0);
+    let cutoff = sim.particles.max_contact_distance() + smallest_skin;
+    let phi = sim.particles.total_volume() / sim.domain.volume();
+    let at_failure = phi * sim.domain.ly / (2.0 * cutoff);
+    if at_failure >= SAFE_VOLUME_FRACTION {
+        return None;
+    }
+    let n = sim.particles.len();
+    let safe = safe_count(n, at_failure);
+    Some(format!(
+        "with {n} particles the box becomes too thin for the neighbour search if the volume \
+         fraction rises above {at_failure:.3} during the shear (L_y = {:.2} d now, at phi = \
+         {phi:.3}; it must stay wider than twice the longest contact distance plus the \
+         smallest skin, {cutoff:.2} d): the run would stop there. Long rods pack denser as \
+         they align, and at imposed pressure only L_y shrinks; to be safe up to phi = \
+         {SAFE_VOLUME_FRACTION} use particles.count >= {safe}",
+        sim.domain.ly
+    ))
+}
+
+/// The particle count at which a box that thins too much at volume
+/// fraction `at_failure` with `n` particles stays wide enough up to
+/// [`SAFE_VOLUME_FRACTION`] (every side scales as `count^(1/3)` at a
+/// given volume fraction).
+pub fn safe_count(n: usize, at_failure: f64) -> u64 {
+    (n as f64 * (SAFE_VOLUME_FRACTION / at_failure).powi(3)).ceil() as u64
+}
+
 pub fn start_shear(sim: &mut Simulation, config: &Config) {
     let d = config.derived();
     sim.domain.shear_rate = d.shear_rate;

@@ -85,8 +85,8 @@ pub struct NeighbourList {
 pub enum NeighbourError {
     #[error(
         "box side {axis} = {length:.4} is not larger than twice the neighbour cutoff \
-         {r_list:.4} (2 * particle length + skin): the minimum image would not be unique; \
-         use more particles or a box closer to cubic"
+         {r_list:.4} (the longest contact distance, a rod's length, plus the skin): the \
+         minimum image would not be unique; use more particles or a box closer to cubic"
     )]
     BoxTooSmall {
         axis: char,

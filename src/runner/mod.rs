@@ -25,7 +25,7 @@ pub mod state;
 
 use crate::config::{template, Config};
 use crate::contact::Measure;
-use crate::error::RunError;
+use crate::error::{Remedy, RunError};
 use crate::io::checkpoint;
 use crate::io::write_atomic;
 use crate::observe::{Observers, Row, Sampler, Summary};
@@ -280,12 +280,15 @@ fn drive(
             Phase::Compressing(compressor) => {
                 let done = compressor
                     .advance(&mut state.sim)
-                    .map_err(|e| blow_up(e, "preparation", &last_checkpoint, out, state.sim.dt))?;
+                    .map_err(|e| blow_up(e, "preparation", &last_checkpoint, out, &state.sim))?;
                 let window_closed = done.is_none() && state.sim.step % 1000 == 0;
                 state.steps += 1;
                 if let Some(report) = done {
                     report_compression(monitor, &report);
                     prepare::start_shear(&mut state.sim, &state.config);
+                    if let Some(w) = prepare::thinning_warning(&state.sim, &state.config) {
+                        monitor.warn(&w);
+                    }
                     state.compression = Some(report);
                     state.phase = Phase::Shearing(Shear {
                         schedule: Schedule::new(&state.config, &state.derived, &state.sim),
@@ -360,9 +363,8 @@ fn step(
     last: &Option<PathBuf>,
     out: &Path,
 ) -> Result<(), RunError> {
-    let dt = sim.dt;
     sim.step_measured(measure)
-        .map_err(|e| blow_up(e, phase, last, out, dt))
+        .map_err(|e| blow_up(e, phase, last, out, sim))
 }
 
 fn blow_up(
@@ -370,14 +372,31 @@ fn blow_up(
     phase: &'static str,
     last: &Option<PathBuf>,
     out: &Path,
-    dt: f64,
+    sim: &Simulation,
 ) -> RunError {
+    use crate::neighbour::verlet::NeighbourError;
+    // A box too thin for the list: the time step is not the cause; as
+    // many more particles as keep it wide enough up to the volume fraction
+    // of prepare::thinning_warning, and at least 10 % wider than now.
+    let remedy = match &error {
+        crate::error::SimError::Neighbour(NeighbourError::BoxTooSmall {
+            length, r_list, ..
+        }) => {
+            let n = sim.particles.len();
+            let phi = sim.particles.total_volume() / sim.domain.volume();
+            let wider = (n as f64 * (2.0 * r_list * 1.1 / length).powi(3)).ceil() as u64;
+            Remedy::MoreParticles {
+                count: prepare::safe_count(n, phi * length / (2.0 * r_list)).max(wider),
+            }
+        }
+        _ => Remedy::ShorterStep { dt: 0.5 * sim.dt },
+    };
     RunError::BlowUp {
         source: error,
         phase,
         checkpoint: last.clone(),
         dir: out.to_path_buf(),
-        suggested_dt: 0.5 * dt,
+        remedy,
     }
 }
 

@@ -289,7 +289,7 @@ impl Operation for TimeSeries {
         state
             .sim
             .check_health()
-            .map_err(|e| super::blow_up(e, "shear", ctx.last_checkpoint, ctx.out, state.sim.dt))?;
+            .map_err(|e| super::blow_up(e, "shear", ctx.last_checkpoint, ctx.out, &state.sim))?;
         let row = state.sampler.row(&state.sim, &state.config);
         self.write(&row)?;
         let end = state.schedule().map_or(state.sim.step, |s| s.end);

@@ -1,6 +1,8 @@
 //! A time step too long for the stiffness is stopped with a diagnosis that
 //! names the step, the particles and the likely cause, and the last good
-//! checkpoint resumes with a corrected `run.dt`.
+//! checkpoint resumes with a corrected `run.dt`; a box that thins below two
+//! rod lengths is foretold at the start of the shear and diagnosed with the
+//! particle count that helps, not a time step.
 
 use rodflow::error::{RunError, SimError};
 use rodflow::runner::{resume, run, Options, Silent};
@@ -169,4 +171,76 @@ fn the_load_tail_of_long_rods_is_not_a_blow_up() {
         message.contains("more than run.max_overlap = 0.1;"),
         "{message}"
     );
+}
+
+/// Keeps the warnings a run gives.
+struct Warnings(Vec<String>);
+impl rodflow::runner::Monitor for Warnings {
+    fn message(&mut self, level: rodflow::runner::Level, text: &str) {
+        if level == rodflow::runner::Level::Warning {
+            self.0.push(text.to_string());
+        }
+    }
+}
+
+#[test]
+fn a_box_that_thins_below_two_rod_lengths_is_foretold_and_diagnosed_with_the_count_that_helps() {
+    // alpha = 8, 800 grains: prepared at phi 0.38, the rods align and pack
+    // denser (0.48 with 2000 grains); at imposed pressure only L_y shrinks,
+    // and near phi 0.47 it is no longer wider than twice the list cutoff.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let cfg = Config::from_toml(
+        "[particles]\ncount = 800\naspect_ratio = 8.0\n[run]\nstrain = 12.0\n\
+         [trajectory]\nenabled = false\n",
+    )
+    .unwrap();
+    let mut monitor = Warnings(Vec::new());
+    let err = run(&cfg, &out, &mut monitor).expect_err("the box must become too thin");
+    // Foretold at the start of the shear, with the volume fraction at
+    // which it happens.
+    let foretold: Vec<_> = monitor
+        .0
+        .iter()
+        .filter(|w| w.contains("becomes too thin for the neighbour search"))
+        .collect();
+    assert_eq!(foretold.len(), 1, "{:?}", monitor.0);
+    let at: f64 = foretold[0]
+        .split("rises above ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .expect("the volume fraction of the failure");
+    assert!((0.42..0.52).contains(&at), "{}", foretold[0]);
+    // Diagnosed as what it is: no time step helps, more particles do.
+    let text = err.to_string();
+    let RunError::BlowUp {
+        source,
+        remedy,
+        checkpoint,
+        ..
+    } = &err
+    else {
+        panic!("not a blow-up: {text}");
+    };
+    assert!(matches!(source, SimError::Neighbour(_)), "{text}");
+    let rodflow::error::Remedy::MoreParticles { count } = remedy else {
+        panic!("{remedy:?}: {text}");
+    };
+    assert!(*count > 1000, "{text}");
+    assert!(
+        text.contains(&format!("particles.count >= {count}")),
+        "{text}"
+    );
+    assert!(!text.contains("run.dt"), "{text}");
+    assert!(checkpoint.as_ref().is_some_and(|c| c.exists()), "{text}");
+    // The start of the shear gave about the same count (the volume
+    // fraction it foresaw is about the one the box failed at).
+    let foreseen: f64 = foretold[0]
+        .rsplit("particles.count >= ")
+        .next()
+        .and_then(|t| t.parse().ok())
+        .expect("the count of the warning");
+    let ratio = foreseen / *count as f64;
+    assert!((0.9..1.1).contains(&ratio), "{} / {text}", foretold[0]);
 }
