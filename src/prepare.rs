@@ -267,9 +267,23 @@ pub fn compressed_packing(
 }
 
 /// Turn a compressed packing into a sheared one (step 4).
-/// The volume fraction up to which the box can shrink before the neighbour
-/// search has to stop the run is compared with this one.
+/// The densest a sheared packing is taken to become: random close packing
+/// of spheres, and for rods at most [`DENSIFICATION`] times their prepared
+/// volume fraction.
 pub const SAFE_VOLUME_FRACTION: f64 = 0.64;
+
+/// How much denser than prepared a packing of long rods may shear:
+/// measured at most 1.26 (alpha = 8, mu_p = 0.4, I = 0.1: 0.38 -> 0.48;
+/// 1.05-1.20 at alpha 5-20 in validation/long-rods/, at most 1.06 at
+/// alpha <= 3 in the paper's grid), with room for slower and less
+/// frictional flows.
+pub const DENSIFICATION: f64 = 1.5;
+
+/// The volume fraction a box prepared at `prepared` should stay wide
+/// enough for: [`DENSIFICATION`] times it, at most [`SAFE_VOLUME_FRACTION`].
+pub fn safe_volume_fraction(prepared: f64) -> f64 {
+    (DENSIFICATION * prepared).min(SAFE_VOLUME_FRACTION)
+}
 
 /// At imposed pressure only `L_y` moves: rods that align pack denser than
 /// they were prepared (at alpha = 8, 0.38 prepared, beyond 0.47 sheared),
@@ -289,28 +303,30 @@ pub fn thinning_warning(sim: &Simulation, config: &Config) -> Option<String> {
     let cutoff = sim.particles.max_contact_distance() + smallest_skin;
     let phi = sim.particles.total_volume() / sim.domain.volume();
     let at_failure = phi * sim.domain.ly / (2.0 * cutoff);
-    if at_failure >= SAFE_VOLUME_FRACTION {
+    let safe_phi = safe_volume_fraction(phi);
+    if at_failure >= safe_phi {
         return None;
     }
     let n = sim.particles.len();
-    let safe = safe_count(n, at_failure);
+    let safe = safe_count(n, at_failure, safe_phi);
     Some(format!(
         "with {n} particles the box becomes too thin for the neighbour search if the volume \
          fraction rises above {at_failure:.3} during the shear (L_y = {:.2} d now, at phi = \
          {phi:.3}; it must stay wider than twice the longest contact distance plus the \
          smallest skin, {cutoff:.2} d): the run would stop there. Long rods pack denser as \
-         they align, and at imposed pressure only L_y shrinks; to be safe up to phi = \
-         {SAFE_VOLUME_FRACTION} use particles.count >= {safe}",
-        sim.domain.ly
+         they align (measured: up to 1.26 times the prepared volume fraction), and at \
+         imposed pressure only L_y shrinks; to be safe up to phi = {safe_phi:.3} ({} times \
+         the prepared, at most {SAFE_VOLUME_FRACTION}) use particles.count >= {safe}",
+        sim.domain.ly, DENSIFICATION
     ))
 }
 
 /// The particle count at which a box that thins too much at volume
 /// fraction `at_failure` with `n` particles stays wide enough up to
-/// [`SAFE_VOLUME_FRACTION`] (every side scales as `count^(1/3)` at a
-/// given volume fraction).
-pub fn safe_count(n: usize, at_failure: f64) -> u64 {
-    (n as f64 * (SAFE_VOLUME_FRACTION / at_failure).powi(3)).ceil() as u64
+/// `safe` (every side scales as `count^(1/3)` at a given volume
+/// fraction).
+pub fn safe_count(n: usize, at_failure: f64, safe: f64) -> u64 {
+    (n as f64 * (safe / at_failure).powi(3)).ceil() as u64
 }
 
 pub fn start_shear(sim: &mut Simulation, config: &Config) {

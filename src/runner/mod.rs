@@ -278,9 +278,9 @@ fn drive(
         match &mut state.phase {
             Phase::Finished(_) => break,
             Phase::Compressing(compressor) => {
-                let done = compressor
-                    .advance(&mut state.sim)
-                    .map_err(|e| blow_up(e, "preparation", &last_checkpoint, out, &state.sim))?;
+                let done = compressor.advance(&mut state.sim).map_err(|e| {
+                    blow_up(e, "preparation", &last_checkpoint, out, &state.sim, None)
+                })?;
                 let window_closed = done.is_none() && state.sim.step % 1000 == 0;
                 state.steps += 1;
                 if let Some(report) = done {
@@ -312,7 +312,15 @@ fn drive(
                 } else {
                     Measure::Minimal
                 };
-                step(&mut state.sim, measure, "shear", &last_checkpoint, out)?;
+                let prepared = state.compression.as_ref().map(|c| c.volume_fraction);
+                step(
+                    &mut state.sim,
+                    measure,
+                    "shear",
+                    &last_checkpoint,
+                    out,
+                    prepared,
+                )?;
                 state.steps += 1;
                 let observing = Instant::now();
                 let s = state.sim.step;
@@ -362,9 +370,10 @@ fn step(
     phase: &'static str,
     last: &Option<PathBuf>,
     out: &Path,
+    prepared: Option<f64>,
 ) -> Result<(), RunError> {
     sim.step_measured(measure)
-        .map_err(|e| blow_up(e, phase, last, out, sim))
+        .map_err(|e| blow_up(e, phase, last, out, sim, prepared))
 }
 
 fn blow_up(
@@ -373,20 +382,23 @@ fn blow_up(
     last: &Option<PathBuf>,
     out: &Path,
     sim: &Simulation,
+    prepared: Option<f64>,
 ) -> RunError {
     use crate::neighbour::verlet::NeighbourError;
     // A box too thin for the list: the time step is not the cause; as
     // many more particles as keep it wide enough up to the volume fraction
-    // of prepare::thinning_warning, and at least 10 % wider than now.
+    // of prepare::thinning_warning (from the prepared one, `prepared`; in
+    // the preparation, the present one), and at least 10 % wider than now.
     let remedy = match &error {
         crate::error::SimError::Neighbour(NeighbourError::BoxTooSmall {
             length, r_list, ..
         }) => {
             let n = sim.particles.len();
             let phi = sim.particles.total_volume() / sim.domain.volume();
+            let safe = prepare::safe_volume_fraction(prepared.unwrap_or(phi));
             let wider = (n as f64 * (2.0 * r_list * 1.1 / length).powi(3)).ceil() as u64;
             Remedy::MoreParticles {
-                count: prepare::safe_count(n, phi * length / (2.0 * r_list)).max(wider),
+                count: prepare::safe_count(n, phi * length / (2.0 * r_list), safe).max(wider),
             }
         }
         _ => Remedy::ShorterStep { dt: 0.5 * sim.dt },

@@ -286,10 +286,17 @@ impl Operation for TimeSeries {
     }
     fn run(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let state = &mut *ctx.state;
-        state
-            .sim
-            .check_health()
-            .map_err(|e| super::blow_up(e, "shear", ctx.last_checkpoint, ctx.out, &state.sim))?;
+        state.sim.check_health().map_err(|e| {
+            let prepared = state.compression.as_ref().map(|c| c.volume_fraction);
+            super::blow_up(
+                e,
+                "shear",
+                ctx.last_checkpoint,
+                ctx.out,
+                &state.sim,
+                prepared,
+            )
+        })?;
         let row = state.sampler.row(&state.sim, &state.config);
         self.write(&row)?;
         let end = state.schedule().map_or(state.sim.step, |s| s.end);
