@@ -1,17 +1,24 @@
 #!/usr/bin/env python3
-"""Rewrite the cells of the status tables of validation/paper/README.md
+"""Rewrite the tables of validation/paper/README.md from the data: the
+cells of the status tables
 ("mu X +- E (N strain)", or the run's status when it is not done; a
 note written into a cell, such as ", drift: phi", stays while the run's
 numbers do not change) from
 grid/runs.csv, so that the tables say what the committed runs say.
 
-    python3 validation/paper/status_tables.py validation/paper/README.md validation/paper/grid/runs.csv
+    python3 validation/paper/status_tables.py validation/paper/README.md validation/paper/grid/runs.csv validation/paper/grid/fits.csv
+
+and, with fits.csv, the "Quasistatic limits" table (one row per mu_p of
+the aspect ratio named by the last "All numbers are alpha = A" before it:
+X_c +- its error for mu, phi, z, N1/p, N2/p, beta and chi2/dof of mu;
+"n.d. (X_c)" where the fit marks itself not determined).
 
 A table is one aspect ratio (the last line before it that starts with
 "alpha = A"), its rows mu_p, its columns I. Other text is left alone; the
 file is written to a temporary file and renamed (atomic).
 """
 import csv
+import math
 import os
 import re
 import sys
@@ -33,6 +40,49 @@ def keep(old, new):
     if new.endswith(")") and old.startswith(new[:-1]):
         return old
     return new
+
+
+def rounded(value, err):
+    """`value +- err` to the error's first digit (at least 2 decimals)."""
+    decimals = max(2, -math.floor(math.log10(err))) if err > 0 else 4
+    return f"{value:.{decimals}f} +- {err:.{decimals}f}"
+
+
+def limit(fit):
+    x, e = float(fit["X_c"]), float(fit["X_c_err"])
+    if fit["determined"] != "true" or not math.isfinite(e):
+        return f"n.d. ({x:.3f})"
+    return rounded(x, e)
+
+
+def quasistatic(lines, fits_path):
+    fits = {}
+    for r in csv.DictReader(open(fits_path)):
+        fits[(float(r["particles.aspect_ratio"]), float(r["contact.friction"]), r["quantity"])] = r
+    alpha, inside, changed = None, False, 0
+    for n, line in enumerate(lines):
+        m = re.search(r"All numbers are alpha = ([0-9.]+)", line)
+        if m:
+            alpha = float(m.group(1).rstrip("."))
+        if line.startswith("| mu_p | mu_c | beta (mu) |"):
+            inside = True
+            continue
+        if inside and line.startswith("|---"):
+            continue
+        if inside and line.startswith("| "):
+            mup = line.strip("|").split("|")[0].strip()
+            f = lambda q: fits[(alpha, float(mup), q)]
+            mu = f("mu")
+            beta = rounded(float(mu["beta"]), float(mu["beta_err"])) if mu["determined"] == "true" else "n.d."
+            chi = f"{float(mu['chi2']):.1f}/{mu['dof']}"
+            cells = [mup, limit(mu), beta, chi] + [limit(f(q)) for q in ("phi", "z", "N1_over_p", "N2_over_p")]
+            text = "| " + " | ".join(cells) + " |"
+            if text != line:
+                lines[n] = text
+                changed += 1
+            continue
+        inside = False
+    return changed
 
 
 def main():
@@ -63,6 +113,8 @@ def main():
                 changed += 1
             continue
         columns = None
+    if len(sys.argv) > 3:
+        changed += quasistatic(lines, sys.argv[3])
     tmp = readme + ".tmp"
     open(tmp, "w").write("\n".join(lines))
     os.replace(tmp, readme)
