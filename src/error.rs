@@ -160,10 +160,11 @@ fn blow_up_text(
 ) -> String {
     match (remedy, checkpoint) {
         (Remedy::MoreParticles { count }, _) => format!(
-            "{source} (during the {phase}): the grains packed denser than this box of particles \
-             allows (at imposed pressure only L_y shrinks, and long rods pack denser as they \
-             align). No time step helps; start a new run with more particles, \
-             particles.count >= {count}{}",
+            "{source} (during the {phase}): the box became too small for rods of this length \
+             (it shrinks as the grains pack denser: at imposed pressure only L_y, and long rods \
+             pack denser as they align). No time step helps; start a new run with more \
+             particles, particles.count >= {count} (at imposed volume: or a lower \
+             shear.volume_fraction){}",
             checkpoint.as_ref().map_or(String::new(), |c| format!(
                 " (the last good checkpoint, {}, holds the state before)",
                 c.display()

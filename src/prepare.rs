@@ -266,7 +266,6 @@ pub fn compressed_packing(
     }
 }
 
-/// Turn a compressed packing into a sheared one (step 4).
 /// The densest a sheared packing is taken to become: random close packing
 /// of spheres, and for rods at most [`DENSIFICATION`] times their prepared
 /// volume fraction.
@@ -289,7 +288,7 @@ pub fn safe_volume_fraction(prepared: f64) -> f64 {
 /// they were prepared (at alpha = 8, 0.38 prepared, beyond 0.47 sheared),
 /// and the box thins until its side is no longer wider than twice the
 /// list cutoff. The warning, at the start of the shear, when that happens
-/// below [`SAFE_VOLUME_FRACTION`]: the volume fraction at which the run
+/// below [`safe_volume_fraction`] of the prepared one: the volume fraction at which the run
 /// would stop, and the particle count that is safe up to it (every side
 /// scales as `count^(1/3)` at a given volume fraction).
 pub fn thinning_warning(sim: &Simulation, config: &Config) -> Option<String> {
@@ -329,6 +328,7 @@ pub fn safe_count(n: usize, at_failure: f64, safe: f64) -> u64 {
     (n as f64 * (safe / at_failure).powi(3)).ceil() as u64
 }
 
+/// Turn a compressed packing into a sheared one (step 4).
 pub fn start_shear(sim: &mut Simulation, config: &Config) {
     let d = config.derived();
     sim.domain.shear_rate = d.shear_rate;

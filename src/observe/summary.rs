@@ -245,10 +245,12 @@ pub const START_SHARE: f64 = 0.1;
 /// fluctuations about a straight line; a relaxation in the first part of
 /// the window is curved and, read as slow noise about the line, widens the
 /// halves' errors until it passes: this test catches it. Where the first
-/// fifth is too short for its error (the second half's correlation time
-/// is too long, or cannot be measured: the slow wandering of the
-/// orientation at high friction) it does not judge, and the halves test
-/// decides alone.
+/// fifth is shorter than twice the second half's correlation time (the
+/// slow wandering of the orientation at high friction) it does not judge,
+/// and the halves test decides alone; where that correlation time cannot
+/// be measured at all (the second half still trends or swings), the
+/// errors are white noise's, and in effect only a tenth of the
+/// relaxation is allowed.
 fn starts_settled(rows: &[Row], rest: &[Row], name: &str) -> bool {
     let k = column(name);
     let x: Vec<f64> = rest.iter().map(|r| r[k]).collect();
@@ -256,7 +258,14 @@ fn starts_settled(rows: &[Row], rest: &[Row], name: &str) -> bool {
         return true;
     }
     let (head, tail) = (&x[..x.len() / 5], &x[x.len() / 2..]);
-    let (tau, _) = ar1_error(tail);
+    // A second half too correlated for its correlation time to be measured
+    // (it still trends or swings on its own length) is judged with the
+    // errors of white noise: in effect only a tenth of the relaxation is
+    // allowed.
+    let tau = match ar1_error(tail).0 {
+        t if t.is_finite() => t,
+        _ => 0.5,
+    };
     let ((m1, e1), (m2, e2)) = (mean_with_tau(head, tau), mean_with_tau(tail, tau));
     if !(e1.is_finite() && e2.is_finite()) {
         return true;
@@ -663,6 +672,20 @@ mod tests {
         assert!(starts_settled(&rows, &rows[700..], "theta"));
         assert!(starts_settled(&rows, &rows[700..], "S"));
         assert!(starts_settled(&rows, &rows[150..], "mu"));
+        // A window whose second half still swings (over 3000 rows: its
+        // correlation time cannot be measured) is held to a tenth of the
+        // relaxation: not settled.
+        let mut slow = relaxing(1000);
+        for (k, r) in slow.iter_mut().enumerate() {
+            r[col::theta] = 15.0 + 3.0 * (std::f64::consts::TAU * k as f64 / 3000.0).sin();
+        }
+        let tail: Vec<f64> = slow[600..].iter().map(|r| r[col::theta]).collect();
+        let (tau, _) = ar1_error(&tail);
+        assert!(
+            !tau.is_finite(),
+            "its correlation time is measurable: {tau}"
+        );
+        assert!(!starts_settled(&slow, &slow[200..], "theta"));
         // The window waits for it: what is left of the relaxation over
         // its first fifth is within a tenth of the relaxation (the first
         // unit of strain's distance from the steady value), and it starts

@@ -120,9 +120,7 @@ pub fn resume(
             }
         ));
         let changed = state.config != config.normalised();
-        let was_finished = state.phase.is_finished();
-        apply_changes(&mut state, &config);
-        if was_finished && !state.phase.is_finished() && !changed {
+        if apply_changes(&mut state, &config) {
             monitor.info(&format!(
                 "the run stopped at strain {:.4} before its rows meet the stop rule of \
                  run.target_stderr (as this version judges it): it shears on, by \
@@ -180,14 +178,14 @@ pub fn resumable_change(old: &Config, new: &Config) -> Result<(), ConfigError> {
 /// Bring a loaded state in line with a resumed configuration; a finished
 /// run that stops on `run.target_stderr` and whose rows do not meet the
 /// stop rule (as this version judges it: a run made by a version whose
-/// rule stopped earlier) shears on, by blocks, up to `run.max_strain`, as
-/// it would have if it had been run with this version.
-fn apply_changes(state: &mut RunState, config: &Config) {
+/// rule stopped earlier) shears on, by blocks, up to `run.max_strain`, with
+/// the rows it would have had had it not stopped: true when that is why it
+/// goes on.
+fn apply_changes(state: &mut RunState, config: &Config) -> bool {
     let old = state.config.clone();
     let new = config.normalised();
     if old == new {
-        reopen_unmet(state, config);
-        return;
+        return reopen_unmet(state, config);
     }
     let d = config.derived();
     state.sim.dt = d.dt;
@@ -223,7 +221,7 @@ fn apply_changes(state: &mut RunState, config: &Config) {
     }
     state.config = new;
     state.derived = d;
-    reopen_unmet(state, config);
+    reopen_unmet(state, config)
 }
 
 /// Whether `rows` meet `config`'s stop rule: an error-bar target that
@@ -235,18 +233,23 @@ fn meets_target(state: &RunState, config: &Config) -> bool {
 }
 
 /// A finished run with `run.target_stderr` whose rows do not meet it and
-/// which has strain left before `run.max_strain` goes on by a block.
-fn reopen_unmet(state: &mut RunState, config: &Config) {
+/// which has strain left before `run.max_strain` goes on by a block (the
+/// judgement of the stop rule, `operations::StopRule`, and its extension;
+/// true when it reopened).
+fn reopen_unmet(state: &mut RunState, config: &Config) -> bool {
     let Phase::Finished(shear) = &state.phase else {
-        return;
+        return false;
     };
-    if config.run.target_stderr <= 0.0 || meets_target(state, config) {
-        return;
+    let target = config.run.target_stderr;
+    if target <= 0.0 || summary::Precision::of(&state.rows, config).meets(target) {
+        return false;
     }
     let mut reopened = shear.clone();
     if reopened.schedule.extend(config, &state.derived, &state.sim) {
         state.phase = Phase::Shearing(reopened);
+        return true;
     }
+    false
 }
 
 /// Rename unreadable checkpoints to `*.ckpt.unreadable`: kept for

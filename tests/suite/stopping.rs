@@ -216,4 +216,15 @@ fn a_finished_run_whose_rows_no_longer_meet_its_stop_rule_goes_on() {
         "{}",
         s["steady_window"]
     );
+    // Resumed again as it is, a run whose rows meet its rule stays where
+    // it stopped.
+    let stopped = read(&dir, "timeseries.csv");
+    finish(rodflow(
+        &["resume", dir.to_str().unwrap()],
+        &[
+            "output.transient=fixed".to_string(),
+            "output.average_from=0.95".to_string(),
+        ],
+    ));
+    assert!(read(&dir, "timeseries.csv") == stopped);
 }
