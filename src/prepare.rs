@@ -300,7 +300,7 @@ pub fn thinning_warning(sim: &Simulation, config: &Config) -> Option<String> {
         .skin_range
         .map_or(sim.neighbours.skin(), |r| r.0);
     let cutoff = sim.particles.max_contact_distance() + smallest_skin;
-    let phi = sim.particles.total_volume() / sim.domain.volume();
+    let phi = sim.volume_fraction();
     let at_failure = phi * sim.domain.ly / (2.0 * cutoff);
     let safe_phi = safe_volume_fraction(phi);
     if at_failure >= safe_phi {

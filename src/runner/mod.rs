@@ -312,14 +312,13 @@ fn drive(
                 } else {
                     Measure::Minimal
                 };
-                let prepared = state.compression.as_ref().map(|c| c.volume_fraction);
                 step(
                     &mut state.sim,
                     measure,
                     "shear",
                     &last_checkpoint,
                     out,
-                    prepared,
+                    state.compression.as_ref(),
                 )?;
                 state.steps += 1;
                 let observing = Instant::now();
@@ -370,10 +369,10 @@ fn step(
     phase: &'static str,
     last: &Option<PathBuf>,
     out: &Path,
-    prepared: Option<f64>,
+    compression: Option<&Compression>,
 ) -> Result<(), RunError> {
     sim.step_measured(measure)
-        .map_err(|e| blow_up(e, phase, last, out, sim, prepared))
+        .map_err(|e| blow_up(e, phase, last, out, sim, compression))
 }
 
 fn blow_up(
@@ -382,20 +381,21 @@ fn blow_up(
     last: &Option<PathBuf>,
     out: &Path,
     sim: &Simulation,
-    prepared: Option<f64>,
+    compression: Option<&Compression>,
 ) -> RunError {
     use crate::neighbour::verlet::NeighbourError;
     // A box too thin for the list: the time step is not the cause; as
     // many more particles as keep it wide enough up to the volume fraction
-    // of prepare::thinning_warning (from the prepared one, `prepared`; in
-    // the preparation, the present one), and at least 10 % wider than now.
+    // of prepare::thinning_warning (from the prepared one, `compression`'s;
+    // in the preparation, the present one), and at least 10 % wider than now.
     let remedy = match &error {
         crate::error::SimError::Neighbour(NeighbourError::BoxTooSmall {
             length, r_list, ..
         }) => {
             let n = sim.particles.len();
-            let phi = sim.particles.total_volume() / sim.domain.volume();
-            let safe = prepare::safe_volume_fraction(prepared.unwrap_or(phi));
+            let phi = sim.volume_fraction();
+            let prepared = compression.map_or(phi, |c| c.volume_fraction);
+            let safe = prepare::safe_volume_fraction(prepared);
             let wider = (n as f64 * (2.0 * r_list * 1.1 / length).powi(3)).ceil() as u64;
             Remedy::MoreParticles {
                 count: prepare::safe_count(n, phi * length / (2.0 * r_list), safe).max(wider),

@@ -287,14 +287,13 @@ impl Operation for TimeSeries {
     fn run(&mut self, ctx: &mut Context<'_>) -> Result<(), RunError> {
         let state = &mut *ctx.state;
         state.sim.check_health().map_err(|e| {
-            let prepared = state.compression.as_ref().map(|c| c.volume_fraction);
             super::blow_up(
                 e,
                 "shear",
                 ctx.last_checkpoint,
                 ctx.out,
                 &state.sim,
-                prepared,
+                state.compression.as_ref(),
             )
         })?;
         let row = state.sampler.row(&state.sim, &state.config);

@@ -55,34 +55,45 @@ def limit(fit):
     return rounded(x, e)
 
 
-def quasistatic(lines, fits_path):
-    fits = {}
-    for r in csv.DictReader(open(fits_path)):
-        fits[(float(r["particles.aspect_ratio"]), float(r["contact.friction"]), r["quantity"])] = r
-    alpha, inside, changed = None, False, 0
+def rewrite(lines, context, header, row):
+    """Rewrite the body rows of every table of `lines` whose header starts
+    with `header`: `row(ctx, header_line, cells)` gives a row's new cells,
+    `ctx` the value of the last match of the regex `context` before it.
+    Returns how many rows changed."""
+    ctx, head, changed = None, None, 0
     for n, line in enumerate(lines):
-        m = re.search(r"All numbers are alpha = ([0-9.]+)", line)
+        m = re.search(context, line)
         if m:
-            alpha = float(m.group(1).rstrip("."))
-        if line.startswith("| mu_p | mu_c | beta (mu) |"):
-            inside = True
+            ctx = m.group(1).rstrip(".")
+        if line.startswith(header):
+            head = line
             continue
-        if inside and line.startswith("|---"):
+        if head and line.startswith("|---"):
             continue
-        if inside and line.startswith("| "):
-            mup = line.strip("|").split("|")[0].strip()
-            f = lambda q: fits[(alpha, float(mup), q)]
-            mu = f("mu")
-            beta = rounded(float(mu["beta"]), float(mu["beta_err"])) if mu["determined"] == "true" else "n.d."
-            chi = f"{float(mu['chi2']):.1f}/{mu['dof']}"
-            cells = [mup, limit(mu), beta, chi] + [limit(f(q)) for q in ("phi", "z", "N1_over_p", "N2_over_p")]
-            text = "| " + " | ".join(cells) + " |"
+        if head and line.startswith("| "):
+            text = "| " + " | ".join(row(ctx, head, [c.strip() for c in line.strip("|").split("|")])) + " |"
             if text != line:
                 lines[n] = text
                 changed += 1
             continue
-        inside = False
+        head = None
     return changed
+
+
+def quasistatic(lines, fits_path):
+    fits = {}
+    for r in csv.DictReader(open(fits_path)):
+        fits[(float(r["particles.aspect_ratio"]), float(r["contact.friction"]), r["quantity"])] = r
+
+    def row(alpha, _head, cells):
+        mup = cells[0]
+        f = lambda q: fits[(float(alpha), float(mup), q)]
+        mu = f("mu")
+        beta = rounded(float(mu["beta"]), float(mu["beta_err"])) if mu["determined"] == "true" else "n.d."
+        chi = f"{float(mu['chi2']):.1f}/{mu['dof']}"
+        return [mup, limit(mu), beta, chi] + [limit(f(q)) for q in ("phi", "z", "N1_over_p", "N2_over_p")]
+
+    return rewrite(lines, r"All numbers are alpha = ([0-9.]+)", "| mu_p | mu_c | beta (mu) |", row)
 
 
 def main():
@@ -90,29 +101,13 @@ def main():
     rows = {}
     for r in csv.DictReader(open(runs)):
         rows[key(r["particles.aspect_ratio"], r["contact.friction"], r["shear.inertial_number"])] = r
+
+    def row(alpha, head, cells):
+        columns = [c.strip() for c in head.strip("|").split("|")[1:]]
+        return [cells[0]] + [keep(old, cell(rows[key(alpha, cells[0], i)])) for old, i in zip(cells[1:], columns)]
+
     lines = open(readme).read().split("\n")
-    alpha, columns, changed = None, None, 0
-    for n, line in enumerate(lines):
-        m = re.match(r"alpha = ([0-9.]+)\b", line)
-        if m:
-            alpha = m.group(1).rstrip(".")
-        if line.startswith("| mu_p \\ I |"):
-            columns = [c.strip() for c in line.strip("|").split("|")[1:]]
-            continue
-        if columns and line.startswith("|---"):
-            continue
-        if columns and line.startswith("| "):
-            parts = [c.strip() for c in line.strip("|").split("|")]
-            mup = parts[0]
-            new = [mup] + [
-                keep(old, cell(rows[key(alpha, mup, i)])) for old, i in zip(parts[1:], columns)
-            ]
-            text = "| " + " | ".join(new) + " |"
-            if text != line:
-                lines[n] = text
-                changed += 1
-            continue
-        columns = None
+    changed = rewrite(lines, r"^alpha = ([0-9.]+)\b", "| mu_p \\ I |", row)
     if len(sys.argv) > 3:
         changed += quasistatic(lines, sys.argv[3])
     tmp = readme + ".tmp"
