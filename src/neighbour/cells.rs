@@ -1,8 +1,11 @@
 //! Uniform cell grid over the box for the pair search.
 //!
-//! Cells are at least the search cutoff `r_cut` wide (finer cells, half or
-//! two thirds of it, cost more per visited row than they saved in
-//! candidates: `rodflow bench --rebuilds`, BENCHMARKS.md session 10). A
+//! Cells are sized by the particle density: about [`PER_CELL`] particles
+//! each, never wider than the search cutoff `r_cut` nor narrower than a
+//! quarter of it. For spheres and short rods that is a cutoff-wide cell
+//! (finer cells cost more per visited row than they save in candidates);
+//! for long rods, whose cutoff is a rod length, a cutoff-wide cell holds a
+//! hundred rods and a box a few rod lengths wide would be scanned whole. A
 //! search visits, row by row (cells of one `y` and `z`, consecutive in
 //! memory), only the cells that can hold a point within `r_cut`: rows whose
 //! band is farther than `r_cut` from the point are skipped and each row is
@@ -10,17 +13,22 @@
 //! unwrapped, so each visited cell is one periodic image of a cell of the
 //! box, its image shift (the Lees-Edwards offset for rows across the
 //! sheared boundary) known before its particles are read: a candidate costs
-//! three subtractions and a square, not a minimum image. The particles'
-//! positions are copied in cell order at the build, so a row is read as
-//! one contiguous run.
+//! three subtractions and a square, not a minimum image, and the
+//! candidates within the cutoff are gathered without a branch before they
+//! are tested exactly. The particles' positions are copied in cell order at
+//! the build, so a row is read as one contiguous run. The cells change
+//! which particles are read, never which are found nor their separation's
+//! bits.
 
 use crate::domain::LeesEdwardsBox;
 use glam::DVec3;
 
 #[derive(Clone, Debug, Default)]
 pub struct CellGrid {
-    n: [usize; 3],
-    width: [f64; 3],
+    /// The cells of the search.
+    cells: Lattice,
+    /// The cells of [`Self::spatial_order`]: `r_cut` wide.
+    order: Lattice,
     /// `start[c]..start[c+1]` indexes `slots` for cell `c`.
     start: Vec<u32>,
     /// The particles, cell by cell (by index within a cell).
@@ -35,6 +43,59 @@ pub struct CellGrid {
 struct Slot {
     pos: [f64; 3],
     index: u64,
+}
+
+/// Cells over the box: how many per axis, and their widths.
+#[derive(Clone, Copy, Debug, Default)]
+struct Lattice {
+    n: [usize; 3],
+    width: [f64; 3],
+}
+
+impl Lattice {
+    /// Cells at least `width` wide (see [`dims`]).
+    fn new(l: [f64; 3], width: f64, particles: usize) -> Self {
+        let n = dims(l, width, particles);
+        Self {
+            n,
+            width: std::array::from_fn(|d| l[d] / n[d] as f64),
+        }
+    }
+
+    /// The cell of a position in the primary box.
+    #[inline]
+    fn coords(&self, p: DVec3, domain: &LeesEdwardsBox) -> [usize; 3] {
+        let y = p.y + 0.5 * domain.ly;
+        let c = |v: f64, d: usize| (floor(v / self.width[d]).max(0) as usize).min(self.n[d] - 1);
+        [c(p.x, 0), c(y, 1), c(p.z, 2)]
+    }
+
+    #[inline]
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
+    }
+}
+
+/// Particles per cell the search aims at: cells of `PER_CELL / density`
+/// (between [`search_width`]'s bounds). A search visits the rows of cells
+/// that can hold a point within the cutoff and tests every particle in
+/// them: wide cells test many particles outside the cutoff sphere, narrow
+/// ones visit many short rows. Measured (`rodflow bench --rebuilds`,
+/// 1 thread, 3000 grains, I = 0.01): cells as wide as the cutoff are the
+/// cheapest at alpha = 2 (~24 grains per cell; half as wide: 1.6 times
+/// the cost), half the cutoff at alpha = 10 (where a cutoff-wide cell
+/// holds ~110 grains and a box of three per axis is scanned whole).
+const PER_CELL: f64 = 12.0;
+
+/// The narrowest search cell, as a fraction of the cutoff.
+const MIN_CELL: f64 = 0.25;
+
+/// The width of the search's cells for a cutoff `r_cut`: wide enough to
+/// hold [`PER_CELL`] particles on average, between `MIN_CELL r_cut` and
+/// `r_cut`.
+fn search_width(l: [f64; 3], r_cut: f64, particles: usize) -> f64 {
+    let density = particles as f64 / (l[0] * l[1] * l[2]);
+    (PER_CELL / density).cbrt().clamp(MIN_CELL * r_cut, r_cut)
 }
 
 /// Cells per axis, each at least `width` wide and no more than a few per
@@ -72,16 +133,15 @@ impl CellGrid {
     /// Positions must be in the primary box (as the drift leaves them).
     pub fn build(&mut self, pos: &[DVec3], domain: &LeesEdwardsBox, r_cut: f64) {
         let l = [domain.lx, domain.ly, domain.lz];
-        self.n = dims(l, r_cut, pos.len());
-        for d in 0..3 {
-            self.width[d] = l[d] / self.n[d] as f64;
-        }
-        let ncell = self.n[0] * self.n[1] * self.n[2];
+        self.cells = Lattice::new(l, search_width(l, r_cut, pos.len()), pos.len());
+        self.order = Lattice::new(l, r_cut, pos.len());
+        let cells = self.cells;
+        let ncell = cells.n[0] * cells.n[1] * cells.n[2];
         self.start.clear();
         self.start.resize(ncell + 1, 0);
         self.cell_of.resize(pos.len(), 0);
         for (i, p) in pos.iter().enumerate() {
-            let c = self.index(self.coords(*p, domain));
+            let c = cells.index(cells.coords(*p, domain));
             self.cell_of[i] = c as u32;
             self.start[c + 1] += 1;
         }
@@ -100,8 +160,8 @@ impl CellGrid {
         }
     }
 
-    /// Particle indices ordered along a Morton (Z-order) curve over the
-    /// cells of the last build, ties by index: neighbours in space become
+    /// Particle indices ordered along a Morton (Z-order) curve over cells
+    /// as wide as the last build's cutoff, ties by index: neighbours in space become
     /// neighbours in memory.
     pub fn spatial_order(&self, pos: &[DVec3], domain: &LeesEdwardsBox) -> Vec<usize> {
         fn spread(v: usize) -> u64 {
@@ -117,24 +177,12 @@ impl CellGrid {
             .iter()
             .enumerate()
             .map(|(i, p)| {
-                let c = self.coords(*p, domain);
+                let c = self.order.coords(*p, domain);
                 (spread(c[0]) | spread(c[1]) << 1 | spread(c[2]) << 2, i)
             })
             .collect();
         keyed.sort_unstable();
         keyed.into_iter().map(|(_, i)| i).collect()
-    }
-
-    #[inline]
-    fn coords(&self, p: DVec3, domain: &LeesEdwardsBox) -> [usize; 3] {
-        let y = p.y + 0.5 * domain.ly;
-        let c = |v: f64, d: usize| (floor(v / self.width[d]).max(0) as usize).min(self.n[d] - 1);
-        [c(p.x, 0), c(y, 1), c(p.z, 2)]
-    }
-
-    #[inline]
-    fn index(&self, c: [usize; 3]) -> usize {
-        (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
     }
 
     /// Call `f(j, dr)` for every periodic image of a particle `j` within
@@ -151,8 +199,8 @@ impl CellGrid {
         r_cut: f64,
         mut f: impl FnMut(usize, DVec3),
     ) {
-        let [nx, ny, nz] = self.n.map(|n| n as isize);
-        let [wx, wy, wz] = self.width;
+        let [nx, ny, nz] = self.cells.n.map(|n| n as isize);
+        let [wx, wy, wz] = self.cells.width;
         // Scan a hair wider than the cutoff: a position can sit an
         // ulp outside the band of its cell (the test below is exact).
         let r = r_cut * (1.0 + 1e-12) + 1e-12 * (wx + wy + wz);
@@ -191,20 +239,29 @@ impl CellGrid {
                     let (px, py, pz) = (xs - image_x, p.y - shift_y, p.z - shift_z);
                     let run = self.start[row + first as usize] as usize
                         ..self.start[row + last as usize + 1] as usize;
-                    for slot in &self.slots[run] {
-                        let [qx, qy, qz] = slot.pos;
-                        let (dx, dy, dz) = (px - qx, py - qy, pz - qz);
-                        if dx * dx + dy * dy + dz * dz >= scan2 {
-                            continue;
+                    // In blocks: the slots within the scan radius are
+                    // gathered without a branch (which one passes is
+                    // unpredictable), then tested exactly.
+                    for block in self.slots[run].chunks(BLOCK) {
+                        let mut near = [0u8; BLOCK];
+                        let mut count = 0;
+                        for (k, slot) in block.iter().enumerate() {
+                            let [qx, qy, qz] = slot.pos;
+                            let (dx, dy, dz) = (px - qx, py - qy, pz - qz);
+                            near[count] = k as u8;
+                            count += (dx * dx + dy * dy + dz * dz < scan2) as usize;
                         }
-                        // The operations of the minimum image, in its order.
-                        let mut dr = p - DVec3::from_array(slot.pos);
-                        dr.y -= shift_y;
-                        dr.x -= w * domain.offset;
-                        dr.x -= image_x;
-                        dr.z -= shift_z;
-                        if dr.length_squared() < cut2 {
-                            f(slot.index as usize, dr);
+                        for &k in &near[..count] {
+                            let slot = &block[k as usize];
+                            // The operations of the minimum image, in its order.
+                            let mut dr = p - DVec3::from_array(slot.pos);
+                            dr.y -= shift_y;
+                            dr.x -= w * domain.offset;
+                            dr.x -= image_x;
+                            dr.z -= shift_z;
+                            if dr.length_squared() < cut2 {
+                                f(slot.index as usize, dr);
+                            }
                         }
                     }
                     left_cols -= last - first + 1;
@@ -215,6 +272,9 @@ impl CellGrid {
         }
     }
 }
+
+/// Slots per block of the branch-free scan.
+const BLOCK: usize = 64;
 
 /// `floor(v)` as an integer, for `|v| < 2^53` (the library's `floor` is a
 /// function call on the baseline x86-64 target).
@@ -250,6 +310,7 @@ mod tests {
     #[test]
     fn neighbours_are_all_close_pairs_exactly_once() {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut finer = 0;
         for (lx, ly, lz) in [
             (10.0, 9.0, 8.0),
             (5.0, 5.0, 5.0),
@@ -259,8 +320,11 @@ mod tests {
             for &offset in &[0.0, 1.3, 4.9, -2.2] {
                 let mut b = LeesEdwardsBox::new(lx, ly, lz, 0.01);
                 b.offset = offset % lx;
-                for r_cut in [1.5, 0.7] {
-                    let pos: Vec<DVec3> = (0..300)
+                // The last: a cutoff near half the box, dense (as long rods
+                // are in units of their cutoff): search cells finer than it.
+                let wide = 0.45 * lx.min(ly).min(lz);
+                for (r_cut, count) in [(1.5, 300), (0.7, 300), (wide, 600)] {
+                    let pos: Vec<DVec3> = (0..count)
                         .map(|_| {
                             DVec3::new(
                                 rng.random_range(0.0..lx),
@@ -271,6 +335,7 @@ mod tests {
                         .collect();
                     let mut g = CellGrid::default();
                     g.build(&pos, &b, r_cut);
+                    finer += g.cells.width.iter().all(|&w| w < 0.8 * r_cut) as usize;
                     for i in 0..pos.len() {
                         let mut seen = vec![0u32; pos.len()];
                         g.for_each_neighbour(pos[i], &b, r_cut, |j, dr| {
@@ -294,6 +359,7 @@ mod tests {
                 }
             }
         }
+        assert!(finer >= 8, "finer search cells in {finer} cases only");
     }
 
     /// A box narrower than twice the cutoff: every image within it comes.
@@ -332,13 +398,13 @@ mod tests {
         // Particles of one cell are consecutive.
         let cells: Vec<usize> = order
             .iter()
-            .map(|&i| grid.index(grid.coords(pos[i], &domain)))
+            .map(|&i| grid.order.index(grid.order.coords(pos[i], &domain)))
             .collect();
         let mut runs = 1;
         for w in cells.windows(2) {
             runs += (w[0] != w[1]) as usize;
         }
-        assert_eq!(grid.n, [4, 4, 4]);
+        assert_eq!(grid.order.n, [4, 4, 4]);
         assert_eq!(runs, 64, "one run per occupied cell");
     }
 }

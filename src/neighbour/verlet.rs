@@ -25,8 +25,29 @@ use serde::{Deserialize, Serialize};
 /// Particles per parallel work item of the search.
 const CHUNK: usize = 128;
 
-/// Steps between rebuilds the adaptive skin aims at.
+/// Steps between rebuilds the adaptive skin aims at (rods up to `alpha = 3`).
 pub const STEPS_PER_BUILD: f64 = 50.0;
+
+/// Steps between rebuilds the adaptive skin aims at for rods of aspect
+/// ratio `alpha`: [`STEPS_PER_BUILD`] up to `alpha = 3`, then
+/// `STEPS_PER_BUILD (alpha / 3)^(3/4)` (73 at `alpha = 5`, 123 at 10). A
+/// rebuild's cost per rod grows about as the rod length (2.6 times from
+/// `alpha = 2` to 5, 6 times to 10), a step's much less, so rarer rebuilds
+/// with a larger skin pay for long rods: measured (`rodflow bench --skin`,
+/// 1 thread, 3000 rods of `alpha = 10`, `I = 0.01`) a fixed skin of
+/// 0.35-0.5 d (100-140 steps per rebuild) costs 0.35 us per particle-step
+/// against 0.41 for the 50-step skin (0.16 d). Up to `alpha = 3` the
+/// target is as before (the paper's grid runs the same bits).
+pub fn steps_per_build(alpha: f64) -> f64 {
+    // (An aspect ratio recovered from the particles' sizes may be an ulp
+    // off 3: within a part in 1e9 it is 3.)
+    let longer = alpha / 3.0;
+    if longer <= 1.0 + 1e-9 {
+        STEPS_PER_BUILD
+    } else {
+        STEPS_PER_BUILD * longer.powf(0.75)
+    }
+}
 
 /// The smallest adaptive skin, in units of d.
 pub const MIN_ADAPTIVE_SKIN: f64 = 0.02;
@@ -177,10 +198,11 @@ impl NeighbourList {
     }
 
     /// Before a rebuild that the criterion asked for, `steps` after the
-    /// last one: scale the skin by `sqrt(50 / steps)` (at most a factor 2
+    /// last one: scale the skin by `sqrt(target / steps)` (at most a factor 2
     /// either way), within [`Self::skin_range`]. The skin a particle's
     /// motion uses up grows about linearly with time between rebuilds, so
-    /// this steers towards a rebuild every [`STEPS_PER_BUILD`] steps:
+    /// this steers towards a rebuild every `target` steps
+    /// ([`steps_per_build`]; [`STEPS_PER_BUILD`] up to `alpha = 3`):
     /// measured (`rodflow bench --skin`, instruction counts) to be near
     /// the cheapest for rods and spheres at `I = 1e-3` to `0.1`, where a
     /// fixed skin of 0.2 d costs 2-7% more and rebuilds fast flows too
@@ -190,14 +212,14 @@ impl NeighbourList {
     /// stay wider than twice the list cutoff, see [`Self::room`]): the
     /// skin is kept below it, so that a packing that densifies lists with
     /// a smaller skin instead of failing.
-    pub fn adapt_skin(&mut self, steps: f64, room: f64) {
+    pub fn adapt_skin(&mut self, steps: f64, room: f64, target: f64) {
         let Some((lo, hi)) = self.skin_range else {
             return;
         };
         if !(steps >= 1.0) {
             return;
         }
-        let factor = (STEPS_PER_BUILD / steps).sqrt().clamp(0.5, 2.0);
+        let factor = (target / steps).sqrt().clamp(0.5, 2.0);
         self.skin = (self.skin * factor).clamp(lo, hi.min(room).max(lo));
     }
 
@@ -435,20 +457,20 @@ mod tests {
     #[test]
     fn the_skin_adapts_towards_a_rebuild_every_50_steps_within_its_range() {
         let mut list = NeighbourList::new(0.2);
-        list.adapt_skin(10.0, f64::INFINITY);
+        list.adapt_skin(10.0, f64::INFINITY, STEPS_PER_BUILD);
         assert_eq!(list.skin, 0.2, "fixed without a range");
         list.skin_range = Some((0.02, 0.2));
-        list.adapt_skin(200.0, f64::INFINITY); // slow: shrink by sqrt(50/200) = 1/2
+        list.adapt_skin(200.0, f64::INFINITY, STEPS_PER_BUILD); // slow: shrink by sqrt(50/200) = 1/2
         assert_eq!(list.skin, 0.1);
-        list.adapt_skin(12.5, f64::INFINITY); // fast: grow by 2, capped at the top
+        list.adapt_skin(12.5, f64::INFINITY, STEPS_PER_BUILD); // fast: grow by 2, capped at the top
         assert_eq!(list.skin, 0.2);
-        list.adapt_skin(50.0, f64::INFINITY);
+        list.adapt_skin(50.0, f64::INFINITY, STEPS_PER_BUILD);
         assert_eq!(list.skin, 0.2);
         for _ in 0..10 {
-            list.adapt_skin(1e6, f64::INFINITY); // at most a factor 2 per rebuild, floored
+            list.adapt_skin(1e6, f64::INFINITY, STEPS_PER_BUILD); // at most a factor 2 per rebuild, floored
         }
         assert_eq!(list.skin, 0.02);
-        list.adapt_skin(0.0, f64::INFINITY); // a rebuild at the same step: no information
+        list.adapt_skin(0.0, f64::INFINITY, STEPS_PER_BUILD); // a rebuild at the same step: no information
         assert_eq!(list.skin, 0.02);
     }
 
@@ -462,13 +484,29 @@ mod tests {
         assert!((hi - 0.6).abs() < 1e-12, "{hi}");
         let mut list = NeighbourList::new(0.2);
         list.skin_range = Some((0.02, 0.6));
-        list.adapt_skin(5.0, f64::INFINITY);
+        list.adapt_skin(5.0, f64::INFINITY, STEPS_PER_BUILD);
         assert_eq!(list.skin, 0.4);
         // A box that leaves room for 0.3 d only.
-        list.adapt_skin(5.0, 0.3);
+        list.adapt_skin(5.0, 0.3, STEPS_PER_BUILD);
         assert_eq!(list.skin, 0.3);
         // No room at all: the smallest skin (the build then says why).
-        list.adapt_skin(5.0, -1.0);
+        list.adapt_skin(5.0, -1.0, STEPS_PER_BUILD);
         assert_eq!(list.skin, 0.02);
+    }
+
+    #[test]
+    fn long_rods_aim_at_rarer_rebuilds() {
+        assert_eq!(steps_per_build(1.0), STEPS_PER_BUILD);
+        assert_eq!(steps_per_build(3.0), STEPS_PER_BUILD);
+        assert_eq!(steps_per_build(3.0 * (1.0 + 1e-12)), STEPS_PER_BUILD);
+        assert!((steps_per_build(10.0) - 123.4).abs() < 0.1);
+        let mut list = NeighbourList::new(0.2);
+        list.skin_range = Some((0.02, 0.6));
+        // 50 steps since the last rebuild: right for alpha 2, too few for
+        // alpha 10 (whose skin grows by sqrt(123 / 50)).
+        list.adapt_skin(50.0, f64::INFINITY, steps_per_build(2.0));
+        assert_eq!(list.skin, 0.2);
+        list.adapt_skin(50.0, f64::INFINITY, steps_per_build(10.0));
+        assert!((list.skin - 0.2 * (steps_per_build(10.0) / 50.0).sqrt()).abs() < 1e-12);
     }
 }

@@ -281,7 +281,9 @@ impl Simulation {
         {
             let steps = (self.neighbours.time_since_build / dt).round();
             let room = NeighbourList::room(&self.particles, &self.domain);
-            self.neighbours.adapt_skin(steps, room);
+            let alpha = self.particles.max_contact_distance() / (2.0 * self.particles.max_radius());
+            let target = crate::neighbour::verlet::steps_per_build(alpha);
+            self.neighbours.adapt_skin(steps, room, target);
             self.neighbours.build(&self.particles, &self.domain)?;
             // Keep particles that are close in space close in memory.
             if self.neighbours.builds % SORT_EVERY_BUILDS == 0 {
