@@ -15,7 +15,9 @@
 //! sheared boundary) known before its particles are read: a candidate costs
 //! three subtractions and a square, not a minimum image, and the
 //! candidates within the cutoff are gathered without a branch before they
-//! are tested exactly. The particles' positions are copied in cell order at
+//! are tested exactly. The pair list searches half of this
+//! ([`CellGrid::for_each_forward_neighbour`]: the rows after a particle's
+//! own, each pair found once). The particles' positions are copied in cell order at
 //! the build, so a row is read as one contiguous run. The cells change
 //! which particles are read, never which are found nor their separation's
 //! bits.
@@ -197,9 +199,67 @@ impl CellGrid {
         p: DVec3,
         domain: &LeesEdwardsBox,
         r_cut: f64,
+        f: impl FnMut(usize, DVec3),
+    ) {
+        self.scan::<false>(p, 0, domain, r_cut, f);
+    }
+
+    /// Particles in the grid (slots).
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Whether the grid holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// The particle in slot `s` (slots are in cell order).
+    #[inline]
+    pub fn particle_at(&self, s: usize) -> usize {
+        self.slots[s].index as usize
+    }
+
+    /// Half of [`Self::for_each_neighbour`] for the particle in slot `s`:
+    /// every pair within `r_cut` comes from exactly one of its two
+    /// particles, with the bits of that particle's minimum image. A
+    /// particle takes the rows after its own (in `z`, then `y`, counted
+    /// unwrapped: their offsets from the particle's row are whole numbers
+    /// of cells in both directions, so seen from the partner they are
+    /// before its own), and in its own row the images to the right and,
+    /// in the row itself, the slots after its own. The box must be more
+    /// than `2 r_cut` wide in each direction (each pair's image unique).
+    #[inline]
+    pub fn for_each_forward_neighbour(
+        &self,
+        s: usize,
+        domain: &LeesEdwardsBox,
+        r_cut: f64,
+        f: impl FnMut(usize, DVec3),
+    ) {
+        let p = DVec3::from_array(self.slots[s].pos);
+        self.scan::<true>(p, s, domain, r_cut, f);
+    }
+
+    /// The search around `p`, all of it or (`FORWARD`) the half of the
+    /// particle in slot `own`.
+    #[inline(always)]
+    fn scan<const FORWARD: bool>(
+        &self,
+        p: DVec3,
+        own: usize,
+        domain: &LeesEdwardsBox,
+        r_cut: f64,
         mut f: impl FnMut(usize, DVec3),
     ) {
         let [nx, ny, nz] = self.cells.n.map(|n| n as isize);
+        // The row of the particle in slot `own` (unwrapped: in the box).
+        let (own_z, own_y) = if FORWARD {
+            let cell = self.cell_of[self.slots[own].index as usize] as isize;
+            (cell / (nx * ny), (cell / nx) % ny)
+        } else {
+            (isize::MIN, isize::MIN)
+        };
         let [wx, wy, wz] = self.cells.width;
         // Scan a hair wider than the cutoff: a position can sit an
         // ulp outside the band of its cell (the test below is exact).
@@ -210,10 +270,17 @@ impl CellGrid {
         let (z_lo, z_hi) = span(p.z, wz);
         let (y_lo, y_hi) = span(yy, wy);
         for c in z_lo..=z_hi {
+            if FORWARD && c < own_z {
+                continue;
+            }
             let gz = gap(p.z, c, wz);
             let (cz, kz) = wrap(c, nz);
             let kz = kz as f64;
             for b in y_lo..=y_hi {
+                if FORWARD && c == own_z && b < own_y {
+                    continue;
+                }
+                let own_row = FORWARD && c == own_z && b == own_y;
                 let gy = gap(yy, b, wy);
                 let left = scan2 - gy * gy - gz * gz;
                 if left < 0.0 {
@@ -237,8 +304,17 @@ impl CellGrid {
                     let last = (first + left_cols - 1).min(nx - 1);
                     let image_x = domain.lx * kx as f64;
                     let (px, py, pz) = (xs - image_x, p.y - shift_y, p.z - shift_z);
-                    let run = self.start[row + first as usize] as usize
+                    let mut run = self.start[row + first as usize] as usize
                         ..self.start[row + last as usize + 1] as usize;
+                    if own_row {
+                        // Its own row: the images to the right, and in the
+                        // row itself the slots after its own.
+                        if kx < 0 {
+                            run.end = run.start;
+                        } else if kx == 0 {
+                            run.start = run.start.max(own + 1).min(run.end);
+                        }
+                    }
                     // In blocks: the slots within the scan radius are
                     // gathered without a branch (which one passes is
                     // unpredictable), then tested exactly.
@@ -360,6 +436,58 @@ mod tests {
             }
         }
         assert!(finer >= 8, "finer search cells in {finer} cases only");
+    }
+
+    /// The forward half: every pair within the cutoff comes once, from one
+    /// of its two particles, with that side's minimum image; fine and
+    /// coarse cells, boxes just over twice the cutoff, sheared.
+    #[test]
+    fn forward_halves_find_every_close_pair_once() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        for (lx, ly, lz) in [(10.0, 9.0, 8.0), (7.0, 3.2, 12.0), (3.2, 3.3, 3.4)] {
+            for &offset in &[0.0, 1.3, -2.2] {
+                let mut b = LeesEdwardsBox::new(lx, ly, lz, 0.01);
+                b.offset = offset % lx;
+                let wide = 0.49 * lx.min(ly).min(lz);
+                for (r_cut, count) in [(1.5f64.min(wide), 300), (wide, 600)] {
+                    let pos: Vec<DVec3> = (0..count)
+                        .map(|_| {
+                            DVec3::new(
+                                rng.random_range(0.0..lx),
+                                rng.random_range(-ly / 2.0..ly / 2.0),
+                                rng.random_range(0.0..lz),
+                            )
+                        })
+                        .collect();
+                    let mut g = CellGrid::default();
+                    g.build(&pos, &b, r_cut);
+                    let mut seen = std::collections::BTreeMap::new();
+                    for s in 0..g.len() {
+                        let i = g.particle_at(s);
+                        g.for_each_forward_neighbour(s, &b, r_cut, |j, dr| {
+                            assert_ne!(i, j, "a particle is not its own neighbour");
+                            let (mi, _) = b.minimum_image(pos[i] - pos[j]);
+                            assert_eq!(
+                                dr.to_array().map(f64::to_bits),
+                                mi.to_array().map(f64::to_bits)
+                            );
+                            *seen.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+                        });
+                    }
+                    for i in 0..count {
+                        for j in i + 1..count {
+                            let (dr, _) = b.minimum_image(pos[i] - pos[j]);
+                            let expected = (dr.length() < r_cut) as u32;
+                            let got = seen.get(&(i, j)).copied().unwrap_or(0);
+                            assert_eq!(
+                                got, expected,
+                                "pair {i} {j} in box {lx} {ly} {lz}, offset {offset}, cutoff {r_cut}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 
     /// A box narrower than twice the cutoff: every image within it comes.

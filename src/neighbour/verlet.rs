@@ -269,9 +269,11 @@ impl NeighbourList {
         }
         self.grid.build(&particles.pos, domain, self.r_list);
 
-        // One pass: each chunk of particles collects its pairs (partners with
-        // a larger identity, by increasing index), then the chunks are
-        // concatenated in order.
+        // One pass: each chunk of the grid's slots collects the pairs its
+        // particles find in their half of the search (each pair once, as
+        // (lower identity, higher)), then the chunks are concatenated and
+        // the pairs put in order of their first particle's index, then the
+        // second's.
         let (grid, skin, r_list) = (&self.grid, self.skin, self.r_list);
         self.chunk_pairs.resize_with(n.div_ceil(CHUNK), Vec::new);
         self.chunk_pairs
@@ -279,12 +281,10 @@ impl NeighbourList {
             .enumerate()
             .for_each(|(c, out)| {
                 out.clear();
-                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    let start = out.len();
-                    for_each_partner(grid, particles, domain, skin, r_list, i, |j| {
+                for s in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    for_each_partner(grid, particles, domain, skin, r_list, s, |i, j| {
                         out.push(Pair::new(i as u32, j as u32));
                     });
-                    out[start..].sort_unstable_by_key(|p| p.j);
                 }
                 // A doubling of the buffer is given back (rarely: the
                 // pair count per chunk hardly changes), so the buffers
@@ -293,13 +293,9 @@ impl NeighbourList {
                     out.shrink_to(out.len() + out.len() / 8 + 64);
                 }
             });
-        let total: usize = self.chunk_pairs.iter().map(Vec::len).sum();
         let mut new = std::mem::take(&mut self.scratch);
         new.clear();
-        new.state.reserve(total);
-        for chunk in &self.chunk_pairs {
-            new.state.extend_from_slice(chunk);
-        }
+        self.in_order(n, &mut new.state);
         let id = &particles.id;
         new.detail.extend(
             new.state
@@ -321,6 +317,35 @@ impl NeighbourList {
         self.time_since_build = 0.0;
         self.builds += 1;
         Ok(())
+    }
+
+    /// The chunks' pairs into `out` by first index, then second: a
+    /// counting sort by the first, then each particle's few partners in
+    /// order. (Identical pairs never come twice: the order is total, the
+    /// same for any thread count.)
+    fn in_order(&mut self, n: usize, out: &mut Vec<Pair>) {
+        self.counts.clear();
+        self.counts.resize(n + 1, 0);
+        for p in self.chunk_pairs.iter().flatten() {
+            self.counts[p.i as usize + 1] += 1;
+        }
+        for k in 0..n {
+            self.counts[k + 1] += self.counts[k];
+        }
+        let total = self.counts[n] as usize;
+        out.resize(total, Pair::new(0, 0));
+        for p in self.chunk_pairs.iter().flatten() {
+            let slot = &mut self.counts[p.i as usize];
+            out[*slot as usize] = *p;
+            *slot += 1;
+        }
+        // `counts[k]` is now where particle k's pairs end.
+        let mut begin = 0;
+        for k in 0..n {
+            let end = self.counts[k] as usize;
+            out[begin..end].sort_unstable_by_key(|p| p.j);
+            begin = end;
+        }
     }
 
     fn build_adjacency(&mut self, n: usize) {
@@ -416,8 +441,12 @@ impl NeighbourList {
     }
 }
 
-/// Call `f(j)` for each `j` with `id_j > id_i` whose axis segment is within
-/// `R_i + R_j + skin` of that of `i`.
+/// Call `f(i, j)` for each pair of the particle in grid slot `s` in its
+/// half of the search ([`CellGrid::for_each_forward_neighbour`]) whose axis
+/// segments are within `R_i + R_j + skin`, `i` the one of lower identity.
+/// The pair is tested as from `i`: with `dr = x_i - x_j` (the negated
+/// image of the other side is the same bits) and `i`'s segment first, so
+/// that the list is the one a search from every particle finds.
 #[inline]
 fn for_each_partner(
     grid: &CellGrid,
@@ -425,27 +454,30 @@ fn for_each_partner(
     domain: &LeesEdwardsBox,
     skin: f64,
     r_list: f64,
-    i: usize,
-    mut f: impl FnMut(usize),
+    s: usize,
+    mut f: impl FnMut(usize, usize),
 ) {
-    let (xi, ei, hi, ri, idi) = (
-        particles.pos[i],
-        particles.axis[i],
-        particles.half_length[i],
-        particles.radius[i],
-        particles.id[i],
-    );
-    grid.for_each_neighbour(xi, domain, r_list, |j, dr| {
-        let (hj, rj) = (particles.half_length[j], particles.radius[j]);
-        let reach = ri + rj + skin;
-        let centre = hi + hj + reach;
-        if dr.length_squared() >= centre * centre || particles.id[j] <= idi {
+    let own = grid.particle_at(s);
+    let id = &particles.id;
+    grid.for_each_forward_neighbour(s, domain, r_list, |other, dr| {
+        if other == own {
             return;
         }
-        let ej = particles.axis[j];
+        let (i, j, dr) = if id[own] < id[other] {
+            (own, other, dr)
+        } else {
+            (other, own, -dr)
+        };
+        let (hi, hj) = (particles.half_length[i], particles.half_length[j]);
+        let reach = particles.radius[i] + particles.radius[j] + skin;
+        let centre = hi + hj + reach;
+        if dr.length_squared() >= centre * centre {
+            return;
+        }
+        let (ei, ej) = (particles.axis[i], particles.axis[j]);
         let sep = closest_points(dr, ei, hi, ej, hj).separation(dr, ei, ej);
         if sep.length_squared() < reach * reach {
-            f(j);
+            f(i, j);
         }
     });
 }
