@@ -290,23 +290,40 @@ pub fn safe_volume_fraction(prepared: f64) -> f64 {
 /// list cutoff. The warning, at the start of the shear, when that happens
 /// below [`safe_volume_fraction`] of the prepared one: the volume fraction at which the run
 /// would stop, and the particle count that is safe up to it (every side
-/// scales as `count^(1/3)` at a given volume fraction).
+/// scales as `count^(1/3)` at a given volume fraction). At imposed volume
+/// the box goes to a known `L_y`: the warning when that is too thin (the
+/// run will stop on the way), with the count that makes it 10 % wider
+/// than needed.
 pub fn thinning_warning(sim: &Simulation, config: &Config) -> Option<String> {
-    if config.shear.control != crate::config::ControlKind::Pressure {
-        return None;
-    }
     let smallest_skin = sim
         .neighbours
         .skin_range
         .map_or(sim.neighbours.skin(), |r| r.0);
     let cutoff = sim.particles.max_contact_distance() + smallest_skin;
     let phi = sim.volume_fraction();
+    let n = sim.particles.len();
+    if let BoxControl::Volume(v) = &sim.box_control {
+        if v.target_ly > 2.0 * cutoff {
+            return None;
+        }
+        let target_phi = phi * sim.domain.ly / v.target_ly;
+        return Some(format!(
+            "at shear.volume_fraction = {target_phi:.3} the box's L_y becomes {:.2} d, not \
+             wider than twice the longest contact distance plus the smallest skin \
+             ({cutoff:.2} d): the run will stop when the box gets there; use \
+             particles.count >= {} (or a lower shear.volume_fraction)",
+            v.target_ly,
+            count_for_width(n, v.target_ly, 2.0 * cutoff)
+        ));
+    }
+    if config.shear.control != crate::config::ControlKind::Pressure {
+        return None;
+    }
     let at_failure = phi * sim.domain.ly / (2.0 * cutoff);
     let safe_phi = safe_volume_fraction(phi);
     if at_failure >= safe_phi {
         return None;
     }
-    let n = sim.particles.len();
     let safe = safe_count(n, at_failure, safe_phi);
     Some(format!(
         "with {n} particles the box becomes too thin for the neighbour search if the volume \
@@ -326,6 +343,12 @@ pub fn thinning_warning(sim: &Simulation, config: &Config) -> Option<String> {
 /// fraction).
 pub fn safe_count(n: usize, at_failure: f64, safe: f64) -> u64 {
     (n as f64 * (safe / at_failure).powi(3)).ceil() as u64
+}
+
+/// The particle count at which a box side of `length` with `n` particles
+/// becomes 10 % wider than `needed` at the same volume fraction and shape.
+pub fn count_for_width(n: usize, length: f64, needed: f64) -> u64 {
+    (n as f64 * (1.1 * needed / length).powi(3)).ceil() as u64
 }
 
 /// Turn a compressed packing into a sheared one (step 4).

@@ -387,18 +387,24 @@ fn blow_up(
     // A box too thin for the list: the time step is not the cause; as
     // many more particles as keep it wide enough up to the volume fraction
     // of prepare::thinning_warning (from the prepared one, `compression`'s;
-    // in the preparation, the present one), and at least 10 % wider than now.
+    // in the preparation, the present one; at imposed volume, the
+    // imposed one), and at least 10 % wider than now.
     let remedy = match &error {
         crate::error::SimError::Neighbour(NeighbourError::BoxTooSmall {
             length, r_list, ..
         }) => {
             let n = sim.particles.len();
             let phi = sim.volume_fraction();
-            let prepared = compression.map_or(phi, |c| c.volume_fraction);
-            let safe = prepare::safe_volume_fraction(prepared);
-            let wider = (n as f64 * (2.0 * r_list * 1.1 / length).powi(3)).ceil() as u64;
+            let wider = prepare::count_for_width(n, *length, 2.0 * r_list);
+            let count = if let crate::domain::BoxControl::Volume(v) = &sim.box_control {
+                prepare::count_for_width(n, v.target_ly.min(*length), 2.0 * r_list)
+            } else {
+                let prepared = compression.map_or(phi, |c| c.volume_fraction);
+                let safe = prepare::safe_volume_fraction(prepared);
+                prepare::safe_count(n, phi * length / (2.0 * r_list), safe)
+            };
             Remedy::MoreParticles {
-                count: prepare::safe_count(n, phi * length / (2.0 * r_list), safe).max(wider),
+                count: count.max(wider),
             }
         }
         _ => Remedy::ShorterStep { dt: 0.5 * sim.dt },

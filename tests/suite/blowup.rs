@@ -2,7 +2,8 @@
 //! names the step, the particles and the likely cause, and the last good
 //! checkpoint resumes with a corrected `run.dt`; a box that thins below two
 //! rod lengths is foretold at the start of the shear and diagnosed with the
-//! particle count that helps, not a time step.
+//! particle count that helps, not a time step, and so is an imposed volume
+//! the box cannot hold.
 
 use rodflow::error::{RunError, SimError};
 use rodflow::runner::{resume, run, Options, Silent};
@@ -243,4 +244,32 @@ fn a_box_that_thins_below_two_rod_lengths_is_foretold_and_diagnosed_with_the_cou
         .expect("the count of the warning");
     let ratio = foreseen / *count as f64;
     assert!((0.9..1.1).contains(&ratio), "{} / {text}", foretold[0]);
+}
+
+#[test]
+fn an_imposed_volume_the_box_cannot_hold_is_foretold_with_the_count_that_helps() {
+    // alpha = 8, 800 grains, prepared at phi ~0.38: at phi 0.55 L_y would
+    // be below twice the list cutoff (it is at ~0.475), at 0.40 it is not.
+    let warning = |phi: f64| {
+        let cfg = Config::from_toml(&format!(
+            "[particles]\ncount = 800\naspect_ratio = 8.0\n\
+             [shear]\ncontrol = \"volume\"\nvolume_fraction = {phi}\n"
+        ))
+        .unwrap();
+        let (mut sim, _) = rodflow::prepare::compressed_packing(&cfg, |_| {}).unwrap();
+        rodflow::prepare::start_shear(&mut sim, &cfg);
+        rodflow::prepare::thinning_warning(&sim, &cfg)
+    };
+    let text = warning(0.55).expect("foretold");
+    assert!(text.contains("the run will stop"), "{text}");
+    let count: u64 = text
+        .split("particles.count >= ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .expect("a count");
+    // At imposed volume L_x and L_z stay, L_y goes as 1/phi: the box must be
+    // (0.55 / 0.475) and 10 % larger, about twice the grains (~1650).
+    assert!((1400..1900).contains(&count), "{text}");
+    assert_eq!(warning(0.40), None);
 }
