@@ -204,19 +204,9 @@ impl CellGrid {
         self.scan::<false>(p, 0, domain, r_cut, f);
     }
 
-    /// Particles in the grid (slots).
-    pub fn len(&self) -> usize {
-        self.slots.len()
-    }
-
-    /// Whether the grid holds no particle.
-    pub fn is_empty(&self) -> bool {
-        self.slots.is_empty()
-    }
-
     /// The particle in slot `s` (slots are in cell order).
     #[inline]
-    pub fn particle_at(&self, s: usize) -> usize {
+    pub(crate) fn particle_at(&self, s: usize) -> usize {
         self.slots[s].index as usize
     }
 
@@ -380,6 +370,23 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    /// `count` points uniform in the box (`y` centred on 0).
+    fn random_points(
+        rng: &mut rand_xoshiro::Xoshiro256PlusPlus,
+        count: usize,
+        b: &LeesEdwardsBox,
+    ) -> Vec<DVec3> {
+        (0..count)
+            .map(|_| {
+                DVec3::new(
+                    rng.random_range(0.0..b.lx),
+                    rng.random_range(-b.ly / 2.0..b.ly / 2.0),
+                    rng.random_range(0.0..b.lz),
+                )
+            })
+            .collect()
+    }
+
     /// Every particle within `r_cut` (Lees-Edwards minimum image) comes,
     /// exactly once and with the minimum image's bits, and no other, for
     /// all grid sizes including tiny ones.
@@ -400,15 +407,7 @@ mod tests {
                 // are in units of their cutoff): search cells finer than it.
                 let wide = 0.45 * lx.min(ly).min(lz);
                 for (r_cut, count) in [(1.5, 300), (0.7, 300), (wide, 600)] {
-                    let pos: Vec<DVec3> = (0..count)
-                        .map(|_| {
-                            DVec3::new(
-                                rng.random_range(0.0..lx),
-                                rng.random_range(-ly / 2.0..ly / 2.0),
-                                rng.random_range(0.0..lz),
-                            )
-                        })
-                        .collect();
+                    let pos = random_points(&mut rng, count, &b);
                     let mut g = CellGrid::default();
                     g.build(&pos, &b, r_cut);
                     finer += g.cells.width.iter().all(|&w| w < 0.8 * r_cut) as usize;
@@ -450,19 +449,11 @@ mod tests {
                 b.offset = offset % lx;
                 let wide = 0.49 * lx.min(ly).min(lz);
                 for (r_cut, count) in [(1.5f64.min(wide), 300), (wide, 600)] {
-                    let pos: Vec<DVec3> = (0..count)
-                        .map(|_| {
-                            DVec3::new(
-                                rng.random_range(0.0..lx),
-                                rng.random_range(-ly / 2.0..ly / 2.0),
-                                rng.random_range(0.0..lz),
-                            )
-                        })
-                        .collect();
+                    let pos = random_points(&mut rng, count, &b);
                     let mut g = CellGrid::default();
                     g.build(&pos, &b, r_cut);
                     let mut seen = std::collections::BTreeMap::new();
-                    for s in 0..g.len() {
+                    for s in 0..pos.len() {
                         let i = g.particle_at(s);
                         g.for_each_forward_neighbour(s, &b, r_cut, |j, dr| {
                             assert_ne!(i, j, "a particle is not its own neighbour");
